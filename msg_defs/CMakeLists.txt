@@ -1,0 +1,22 @@
+cmake_minimum_required(VERSION 3.8)
+project(geolang_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(sensor_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/GraspCandidate.msg"
+  "msg/GraspResult.msg"
+  "msg/RobotStatus.msg"
+  "msg/PickStatus.msg"
+  "srv/QueryGrasp.srv"
+  "srv/ExecuteGrasp.srv"
+  DEPENDENCIES builtin_interfaces std_msgs sensor_msgs geometry_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

@@ -1,0 +1,37 @@
+"""ament_python package geolang_ros: installs geolang_core (no ROS) and geolang_ros (rclpy nodes)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE_NAME = 'geolang_ros'
+
+NODES = {
+    'perception_node': 'geolang_ros.nodes.perception_node:main',
+    'dobot_driver_node': 'geolang_ros.nodes.dobot_driver_node:main',
+    'bag_replay_node': 'geolang_ros.nodes.bag_replay_node:main',
+}
+
+setup(
+    name=PACKAGE_NAME,
+    version='0.1.0',
+    packages=find_packages(include=['geolang_core', 'geolang_core.*', 'geolang_ros', 'geolang_ros.*']),
+    package_data={'geolang_core': ['checkpoints/*.json', 'checkpoints/*.safetensors']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE_NAME]),
+        ('share/' + PACKAGE_NAME, ['package.xml']),
+        ('share/' + PACKAGE_NAME + '/launch', glob('launch/*.launch.py') + glob('launch/*.yaml')),
+        ('share/' + PACKAGE_NAME + '/config', glob('config/*.yaml') + glob('config/*.xml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='GeoLanG-ROS maintainers',
+    maintainer_email='maintainers@geolang-ros.invalid',
+    description='Language-guided RGB-D grasping (GeoLanG) for ROS 2 Jazzy with a DOBOT Nova 2 driver.',
+    license='Apache-2.0',
+    python_requires='>=3.10',
+    entry_points={
+        'console_scripts': [f'{name} = {target}' for name, target in NODES.items()]
+        + ['geolang = geolang_core.cli:main'],
+    },
+)

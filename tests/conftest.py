@@ -1,0 +1,109 @@
+"""Session-wide test isolation.
+
+* Every test session gets a ROS_DOMAIN_ID of its own and loopback-only discovery, set before
+  rclpy is imported anywhere, and inherited by the subprocesses tests start.
+* The project's Fast DDS profile (big shared-memory segments) is used, as the launcher uses it.
+* Python-level sockets may only reach loopback: a test that tries anything else fails loudly.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import os
+import socket
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+def _pick_domain_id() -> int:
+    # 1..100: inside Fast DDS's valid range on Linux, away from the default 0.
+    return 1 + (os.getpid() % 100)
+
+
+os.environ.setdefault('GEOLANG_TEST_DOMAIN_ID', str(_pick_domain_id()))
+os.environ['ROS_DOMAIN_ID'] = os.environ['GEOLANG_TEST_DOMAIN_ID']
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.pop('ROS_LOCALHOST_ONLY', None)
+os.environ.pop('ROS_STATIC_PEERS', None)
+os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(REPO_ROOT / 'config' / 'fastdds.xml')
+os.environ.setdefault('HF_HUB_OFFLINE', '1')
+os.environ.setdefault('TRANSFORMERS_OFFLINE', '1')
+os.environ['PYTHONUNBUFFERED'] = '1'
+
+
+def _is_loopback(address: object) -> bool:
+    if isinstance(address, (str, bytes)):  # AF_UNIX path
+        return True
+    if not isinstance(address, tuple) or not address:
+        return True
+    host = address[0]
+    if host in ('localhost', ''):
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        try:
+            return all(ipaddress.ip_address(a[4][0]).is_loopback for a in socket.getaddrinfo(host, None))
+        except OSError:
+            return False
+
+
+_real_connect = socket.socket.connect
+_real_connect_ex = socket.socket.connect_ex
+_real_sendto = socket.socket.sendto
+
+
+def _guarded_connect(self: socket.socket, address: object) -> None:
+    if not _is_loopback(address):
+        raise AssertionError(f'test tried to reach a non-loopback address: {address!r}')
+    return _real_connect(self, address)
+
+
+def _guarded_connect_ex(self: socket.socket, address: object) -> int:
+    if not _is_loopback(address):
+        raise AssertionError(f'test tried to reach a non-loopback address: {address!r}')
+    return _real_connect_ex(self, address)
+
+
+def _guarded_sendto(self: socket.socket, data: bytes, *args: object) -> int:
+    address = args[-1]
+    if not _is_loopback(address):
+        raise AssertionError(f'test tried to send to a non-loopback address: {address!r}')
+    return _real_sendto(self, data, *args)
+
+
+socket.socket.connect = _guarded_connect  # type: ignore[method-assign]
+socket.socket.connect_ex = _guarded_connect_ex  # type: ignore[method-assign]
+socket.socket.sendto = _guarded_sendto  # type: ignore[method-assign]
+
+
+@pytest.fixture(scope='session')
+def ros_env() -> dict[str, str]:
+    """Environment for subprocesses that take part in this session's ROS graph."""
+    env = dict(os.environ)
+    env['PYTHONPATH'] = os.pathsep.join([str(REPO_ROOT), env.get('PYTHONPATH', '')]).rstrip(os.pathsep)
+    return env
+
+
+@pytest.fixture(scope='session')
+def python_exe() -> str:
+    """The interpreter running the tests (the venv's python)."""
+    return sys.executable
+
+
+@pytest.fixture()
+def rclpy_context():
+    """A fresh rclpy Context for one test, shut down afterwards (Jazzy: no `with rclpy.init()`)."""
+    import rclpy
+    from rclpy.context import Context
+
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        yield context
+    finally:
+        context.try_shutdown()
