@@ -1,0 +1,272 @@
+"""OCID-VLG reader: referring expressions, RGB-D, target masks and grasps, letterboxed for the model.
+
+On-disk layout (gtziafas/OCID-VLG; our synthetic generator writes the same)::
+
+    ROOT/refer/<version>/{train,val,test}_expressions.json   {"data": [item, ...]}
+    ROOT/refer/<version>/refer_types.json                    optional, CROG's {type: [test item indices]}
+    ROOT/<seq_path>/rgb/<im>                                 8-bit colour PNG
+    ROOT/<seq_path>/depth/<im>                               uint16 PNG, millimetres (0 = missing)
+    ROOT/<seq_path>/seg_mask_instances_combi/<im>            instance-id map; target = (map == answer)
+    ROOT/<seq_path>/meta/<im stem>.json                      optional sidecar from our generator
+
+An item holds ``image_filename`` ("seq_path,im"), ``question``, ``question_index``, ``target``,
+``answer``, ``box`` [x, y, w, h], ``grasps`` (M, 4, 2) corner lists and ``program``; our generator adds
+``type`` (name | attribute | location | relation | mixed).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from geolang_core.data.letterbox import (
+    CLIP_MEAN,
+    CLIP_STD,
+    invert_affine,
+    jittered_affine,
+    letterbox_affine,
+    warp_depth,
+    warp_mask,
+    warp_rgb,
+)
+from geolang_core.data.targets import DEFAULT_WIDTH_FACTOR, grasp_target_maps, letterbox_targets
+from geolang_core.grasp import rects_from_corners
+
+VERSIONS = ('multiple', 'unique', 'novel-instances', 'novel-classes')
+SPLITS = ('train', 'val', 'test')
+REQUIRED_FIELDS = ('image_filename', 'question', 'question_index', 'target', 'answer', 'box', 'grasps')
+EXPRESSION_TYPES = ('name', 'attribute', 'location', 'relation', 'mixed')
+# CROG's refer_types.json abbreviates some type names.
+_TYPE_ALIASES = {'loc': 'location', 'attr': 'attribute', 'rel': 'relation'}
+
+
+def normalise_expr_type(name: str) -> str:
+    """Map CROG's abbreviations (loc, attr, rel) to our type names; other names pass through."""
+    name = str(name).strip().lower()
+    return _TYPE_ALIASES.get(name, name)
+
+
+def load_rgb(path: str | Path) -> np.ndarray:
+    """Read a colour image as H x W x 3 uint8 RGB."""
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None:
+        raise FileNotFoundError(f'cannot read RGB image {path}')
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
+def load_depth(path: str | Path, scale: float = 1000.0) -> np.ndarray:
+    """Read a uint16 depth PNG (millimetres) as H x W float32 metres; missing pixels stay 0."""
+    depth = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if depth is None:
+        raise FileNotFoundError(f'cannot read depth image {path}')
+    if depth.ndim != 2 or depth.dtype != np.uint16:
+        raise ValueError(
+            f'depth image {path} must be single-channel uint16 (mm), got {depth.dtype} {depth.shape}'
+        )
+    return depth.astype(np.float32) / scale
+
+
+def load_instance_map(path: str | Path) -> np.ndarray:
+    """Read an instance-id map (uint8 or uint16 PNG) as H x W integers."""
+    ids = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if ids is None:
+        raise FileNotFoundError(f'cannot read instance mask {path}')
+    if ids.ndim != 2:
+        raise ValueError(f'instance mask {path} must be single-channel, got shape {ids.shape}')
+    return ids
+
+
+def load_rgbd(root: str | Path, image_filename: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """RGB, depth (m) and instance map of one OCID frame, from its ``"seq_path,im"`` name."""
+    seq_path, im_name = split_image_filename(image_filename)
+    seq = Path(root) / seq_path
+    rgb = load_rgb(seq / 'rgb' / im_name)
+    depth = load_depth(seq / 'depth' / im_name)
+    ids = load_instance_map(seq / 'seg_mask_instances_combi' / im_name)
+    for name, image in (('depth', depth), ('seg_mask_instances_combi', ids)):
+        if image.shape[:2] != rgb.shape[:2]:
+            raise ValueError(f'{name} of {image_filename} is {image.shape[:2]}, but rgb is {rgb.shape[:2]}')
+    return rgb, depth, ids
+
+
+def split_image_filename(image_filename: str) -> tuple[str, str]:
+    """``"seq_path,im_name"`` -> (seq_path, im_name)."""
+    parts = str(image_filename).split(',')
+    if len(parts) != 2 or not all(parts):
+        raise ValueError(f'image_filename must be "seq_path,im_name", got {image_filename!r}')
+    return parts[0], parts[1]
+
+
+def read_expressions(path: str | Path) -> list[dict[str, Any]]:
+    """Read and check one ``<split>_expressions.json``; errors name the file, item and field."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f'expressions file not found: {path}')
+    try:
+        doc = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f'{path} is not valid JSON: {exc}') from exc
+    if not isinstance(doc, dict) or 'data' not in doc:
+        raise ValueError(f'{path} lacks the top-level field "data"')
+    items = doc['data']
+    if not isinstance(items, list):
+        raise ValueError(f'{path}: "data" must be a list, got {type(items).__name__}')
+    for i, item in enumerate(items):
+        missing = [f for f in REQUIRED_FIELDS if f not in item]
+        if missing:
+            raise ValueError(f'{path}: item {i} lacks field(s) {missing}')
+        split_image_filename(item['image_filename'])
+    return items
+
+
+def read_refer_types(path: str | Path, n_items: int) -> list[str] | None:
+    """CROG's ``refer_types.json`` ``{type: [item indices]}`` -> one type per item, or None if absent."""
+    path = Path(path)
+    if not path.is_file():
+        return None
+    mapping = json.loads(path.read_text())
+    types = ['unknown'] * n_items
+    for name, indices in mapping.items():
+        for i in indices:
+            if 0 <= int(i) < n_items:
+                types[int(i)] = normalise_expr_type(name)
+    return types
+
+
+class OCIDVLGDataset(Dataset):
+    """OCID-VLG (or our synthetic set in its layout) as model-ready samples.
+
+    Arguments:
+      root: dataset root (holds ``refer/``).
+      version: multiple | unique | novel-instances | novel-classes.
+      split: train | val | test.
+      input_size: S, the side of the letterboxed square input.
+      max_items: keep only the first N expressions.
+      augment: mild photometric jitter (brightness/contrast; no hue, which would break colour words)
+        and a small zoom/shift of the letterbox (no flips, which would swap left/right). ``affine`` and
+        ``inverse`` include the jitter, so decoding stays exact.
+      width_factor: F of the width target (CROG: 100). sigma: target smoothing (3).
+
+    Each sample is a dict:
+      rgb (3,S,S) float32 CLIP-normalised; depth (1,S,S) float32 metres, nearest, missing = 0;
+      mask (1,S,S) float32 in [0,1] (bilinear, soft edges); targets {quality, sin, cos, width} each
+      (1,S,S) float32; grasps (N,5) float32 [cx,cy,w,h,theta_deg] in ORIGINAL image pixels; sentence;
+      expr_type; affine and inverse (2,3) float32 (original -> S and S -> original); orig_size (H, W);
+      orig_mask (H,W) bool, the target at full resolution for evaluation; box (4,) xyxy original;
+      scene_id (the image_filename); target; question_index; index; meta (sidecar dict or None).
+    """
+
+    def __init__(
+        self,
+        root: str | Path,
+        version: str = 'multiple',
+        split: str = 'train',
+        input_size: int = 320,
+        max_items: int | None = None,
+        augment: bool = False,
+        *,
+        width_factor: float = DEFAULT_WIDTH_FACTOR,
+        sigma: float = 3.0,
+    ) -> None:
+        if version not in VERSIONS:
+            raise ValueError(f'unknown OCID-VLG version {version!r}; expected one of {VERSIONS}')
+        if split not in SPLITS:
+            raise ValueError(f'unknown split {split!r}; expected one of {SPLITS}')
+        self.root = Path(root)
+        if not self.root.is_dir():
+            raise FileNotFoundError(f'dataset root not found: {self.root}')
+        self.version, self.split = version, split
+        self.input_size = int(input_size)
+        self.augment = augment
+        self.width_factor, self.sigma = float(width_factor), float(sigma)
+        refer_dir = self.root / 'refer' / version
+        items = read_expressions(refer_dir / f'{split}_expressions.json')
+        # CROG's refer_types.json indexes the test split only.
+        crog_types = read_refer_types(refer_dir / 'refer_types.json', len(items)) if split == 'test' else None
+        types = [
+            normalise_expr_type(item['type'])
+            if 'type' in item
+            else (crog_types[i] if crog_types is not None else 'unknown')
+            for i, item in enumerate(items)
+        ]
+        if max_items is not None:
+            items, types = items[: int(max_items)], types[: int(max_items)]
+        self.items, self.expr_types = items, types
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def __getitem__(self, index: int) -> dict[str, Any]:
+        item = self.items[index]
+        rgb, depth, ids = load_rgbd(self.root, item['image_filename'])
+        hw = rgb.shape[:2]
+        target_mask = ids == int(item['answer'])
+        grasps = self._grasps(item, index)
+        maps = grasp_target_maps(grasps, hw, width_factor=self.width_factor, sigma=self.sigma)
+
+        S = self.input_size
+        A, _ = letterbox_affine(hw, S)
+        if self.augment:
+            rng = np.random.default_rng(int(torch.randint(0, 2**31 - 1, ()).item()))
+            A = jittered_affine(A, S, float(rng.uniform(0.9, 1.1)), tuple(rng.uniform(-0.04, 0.04, 2) * S))
+            rgb = _jitter_photometric(rgb, rng)
+        A_inv = invert_affine(A)
+
+        rgb_s = warp_rgb(rgb, A, S).astype(np.float32) / 255.0
+        rgb_s = (rgb_s - np.asarray(CLIP_MEAN, np.float32)) / np.asarray(CLIP_STD, np.float32)
+        targets = letterbox_targets(maps, A, S)
+        x, y, bw, bh = (float(v) for v in item['box'])
+        return {
+            'rgb': torch.from_numpy(np.ascontiguousarray(rgb_s.transpose(2, 0, 1))),
+            'depth': torch.from_numpy(warp_depth(depth, A, S))[None],
+            'mask': torch.from_numpy(warp_mask(target_mask.astype(np.float32), A, S)).clamp_(0, 1)[None],
+            'targets': {k: torch.from_numpy(v)[None] for k, v in targets.items()},
+            'grasps': torch.from_numpy(grasps.astype(np.float32)),
+            'sentence': str(item['question']),
+            'expr_type': self.expr_types[index],
+            'inverse': torch.from_numpy(A_inv.astype(np.float32)),
+            'affine': torch.from_numpy(A.astype(np.float32)),
+            'orig_size': (int(hw[0]), int(hw[1])),
+            'orig_mask': torch.from_numpy(target_mask),
+            'box': torch.tensor([x, y, x + bw, y + bh], dtype=torch.float32),
+            'scene_id': str(item['image_filename']),
+            'target': str(item['target']),
+            'question_index': item['question_index'],
+            'index': int(index),
+            'meta': self._meta(item),
+        }
+
+    def _grasps(self, item: dict[str, Any], index: int) -> np.ndarray:
+        corners = np.asarray(item['grasps'], dtype=np.float64)
+        if corners.size == 0:
+            return np.zeros((0, 5))
+        if corners.ndim != 3 or corners.shape[1:] != (4, 2):
+            raise ValueError(
+                f'{self.version}/{self.split} item {index}: field "grasps" must be (M, 4, 2) corners, '
+                f'got shape {corners.shape}'
+            )
+        return rects_from_corners(corners)
+
+    def _meta(self, item: dict[str, Any]) -> dict[str, Any] | None:
+        seq_path, im_name = split_image_filename(item['image_filename'])
+        path = self.root / seq_path / 'meta' / f'{Path(im_name).stem}.json'
+        if not path.is_file():
+            return None
+        try:
+            return json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f'meta sidecar {path} is not valid JSON: {exc}') from exc
+
+
+def _jitter_photometric(rgb: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    # Brightness and contrast only: hue or saturation changes would falsify colour words.
+    contrast, brightness = rng.uniform(0.8, 1.2), rng.uniform(-20.0, 20.0)
+    mean = rgb.reshape(-1, 3).mean(axis=0)
+    out = (rgb.astype(np.float32) - mean) * contrast + mean + brightness
+    return np.clip(out, 0, 255).astype(np.uint8)
