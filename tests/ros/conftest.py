@@ -1,0 +1,25 @@
+"""Fixtures shared by the ROS tests: one responder node for the session."""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import subprocess
+
+import pytest
+from ros_processes import RESPONDER, start_process, stop_process
+
+
+@pytest.fixture(scope='session')
+def responder(ros_env, python_exe):
+    """One responder node for the session (answers /grasp_query and /geolang/query_grasp)."""
+    process, reader = start_process([python_exe, str(RESPONDER)], ros_env)
+    try:
+        reader.wait_for('responder ready', timeout=20)
+        yield process
+    finally:
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                process.wait(5)
+        stop_process(process)
