@@ -28,12 +28,12 @@ bench: setup
 	$(VPY) -m geolang_core.cli bench all
 
 lint: setup
-	$(VENV)/bin/ruff check geolang_core geolang_ros tests
-	$(VENV)/bin/ruff format --check geolang_core geolang_ros tests
+	$(VENV)/bin/ruff check geolang_core geolang_ros tests launch
+	$(VENV)/bin/ruff format --check geolang_core geolang_ros tests launch
 
 format: setup
-	$(VENV)/bin/ruff format geolang_core geolang_ros tests
-	$(VENV)/bin/ruff check --fix geolang_core geolang_ros tests
+	$(VENV)/bin/ruff format geolang_core geolang_ros tests launch
+	$(VENV)/bin/ruff check --fix geolang_core geolang_ros tests launch
 
 clean:
 	rm -rf build *.egg-info .pytest_cache

@@ -20,6 +20,10 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>geolang_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <!-- Only for the launch/*.launch.py files on a full ROS install; the `geolang launch` launcher needs neither. -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
