@@ -1,0 +1,188 @@
+"""One scene, end to end: build, render K views, annotate grasps and expressions, write files."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pybullet as p
+
+from geolang_core.camera import CameraIntrinsics, D405_640x480
+from geolang_core.data.synth.camera import sample_camera_pose
+from geolang_core.data.synth.depth_noise import DepthNoise, d405_depth_mm
+from geolang_core.data.synth.expressions import Gaps, make_expressions, object_views
+from geolang_core.data.synth.grasps import WorldGrasp, image_grasps, object_grasps
+from geolang_core.data.synth.objects import NOVEL_INSTANCES, seen_instances
+from geolang_core.data.synth.render import Lighting, render_view
+from geolang_core.data.synth.scene import Scene, SceneSpec, build_scene
+from geolang_core.transforms import matrix_to_quaternion
+
+MIN_TARGET_PIXELS = 300  # an object smaller than this in the image is not a target
+
+
+@dataclass(frozen=True)
+class SynthOptions:
+    frames_per_scene: int = 2
+    expressions_per_frame: int = 4
+    isolated_fraction: float = 0.4
+    shadows: bool = True  # TinyRenderer shadows double the render time
+    intrinsics: CameraIntrinsics = D405_640x480
+    spec: SceneSpec = field(default_factory=SceneSpec)
+    noise: DepthNoise = field(default_factory=DepthNoise)
+
+
+@dataclass
+class SceneRecord:
+    index: int
+    seq_path: str
+    setting: str
+    novel: bool
+    items: list[dict]  # refer items without question_index
+    frames: int
+
+
+def seq_path_of(index: int, digits: int = 4) -> str:
+    return f'synth/table/top/seq{index:0{digits}d}'
+
+
+def surface_gaps(client: int, scene: Scene, limit: float = 0.2) -> Gaps:
+    """Surface-to-surface distance (m) of every object pair closer than ``limit``."""
+    gaps: Gaps = {}
+    objs = scene.objects
+    for i, a in enumerate(objs):
+        for b in objs[i + 1 :]:
+            points = p.getClosestPoints(a.body_id, b.body_id, limit, physicsClientId=client)
+            if points:
+                gaps[(a.mask_id, b.mask_id)] = max(0.0, min(pt[8] for pt in points))
+    return gaps
+
+
+def _r(values, digits: int = 6) -> list:
+    return [round(float(v), digits) for v in np.asarray(values).ravel()]
+
+
+def frame_meta(
+    client: int,
+    scene: Scene,
+    T_world_cam: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    grasps: dict[int, list[WorldGrasp]],
+    pixels: dict[int, int],
+    gaps: Gaps,
+    extra: dict,
+) -> dict:
+    """The per-frame sidecar: camera, table and per-object ground truth."""
+    objects = []
+    for o in scene.objects:
+        pos, quat = o.pose(client)
+        objects.append(
+            {
+                'name': o.name,
+                'category': o.category,
+                'colour': o.colour,
+                'rgb': _r(o.rgb, 4),
+                'mask_id': o.mask_id,
+                'position': _r(pos),
+                'quaternion_xyzw': _r(quat),
+                'extent': _r(o.extent),
+                'size': round(o.size, 6),
+                'mass': round(float(p.getDynamicsInfo(o.body_id, -1, physicsClientId=client)[0]), 6),
+                'novel_instance': o.name in NOVEL_INSTANCES,
+                'visible_pixels': int(pixels.get(o.mask_id, 0)),
+                'grasps_world': [g.to_dict() for g in grasps[o.mask_id]],
+            }
+        )
+    return {
+        **extra,
+        'intrinsics': {k: v for k, v in intrinsics.to_dict().items() if k != 'distortion'},
+        'T_world_cam': [_r(row) for row in np.asarray(T_world_cam)],
+        'camera_quaternion_xyzw': _r(matrix_to_quaternion(T_world_cam[:3, :3])),
+        'camera_frame': 'optical (x right, y down, z forward)',
+        'depth_unit': 'mm',
+        'table_height': scene.table_height,
+        'setting': scene.setting,
+        'primary': scene.primary,
+        'objects': objects,
+        'surface_gaps': [[a, b, round(d, 6)] for (a, b), d in sorted(gaps.items())],
+    }
+
+
+def _bbox(mask: np.ndarray) -> list[int]:
+    ys, xs = np.nonzero(mask)
+    return [int(xs.min()), int(ys.min()), int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1)]
+
+
+def _write_png(path: Path, image: np.ndarray) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if not cv2.imwrite(str(path), image):
+        msg = f'could not write {path}'
+        raise OSError(msg)
+
+
+def generate_scene(
+    client: int,
+    out: Path,
+    seed: int,
+    index: int,
+    novel: bool,
+    options: SynthOptions,
+    digits: int = 4,
+) -> SceneRecord:
+    """Generate scene ``index`` of the dataset seeded ``seed`` and write its frames under ``out``."""
+    rng = np.random.default_rng([seed, index])
+    setting = 'isolated' if rng.uniform() < options.isolated_fraction else 'cluttered'
+    if novel:  # the primary object is an unseen instance; anything may be around it
+        scene = build_scene(
+            client, rng, setting, primary_instances=sorted(NOVEL_INSTANCES), spec=options.spec
+        )
+    else:
+        scene = build_scene(client, rng, setting, instances=seen_instances(), spec=options.spec)
+    grasps = {o.mask_id: object_grasps(client, scene, o) for o in scene.objects}
+    gaps = surface_gaps(client, scene)
+    seq_path = seq_path_of(index, digits)
+    items: list[dict] = []
+    intr = options.intrinsics
+    for frame in range(options.frames_per_scene):
+        T = sample_camera_pose(rng, scene.centre, scene.table_height)
+        rgb, depth_m, instance_map = render_view(
+            client, scene, T, intr, Lighting.sample(rng), options.shadows
+        )
+        depth_mm = d405_depth_mm(depth_m, rng, options.noise)
+        im_name = f'result_{frame:03d}.png'
+        base = out / seq_path
+        _write_png(base / 'rgb' / im_name, rgb[:, :, ::-1])
+        _write_png(base / 'depth' / im_name, depth_mm)
+        _write_png(base / 'seg_mask_instances_combi' / im_name, instance_map)
+
+        views = object_views(scene.objects, instance_map)
+        rects = {
+            o.mask_id: image_grasps(grasps[o.mask_id], T, intr, instance_map, o.mask_id)
+            for o in scene.objects
+        }
+        targets = [v.mask_id for v in views if v.pixels >= MIN_TARGET_PIXELS and len(rects[v.mask_id])]
+        expressions = make_expressions(
+            views, gaps, rng, targets, options.expressions_per_frame, prefer=scene.primary
+        )
+        for expr in expressions:
+            obj = scene.by_mask_id(expr.target)
+            items.append(
+                {
+                    'image_filename': f'{seq_path},{im_name}',
+                    'question': expr.text,
+                    'target': obj.name,
+                    'answer': obj.mask_id,
+                    'box': _bbox(instance_map == obj.mask_id),
+                    'grasps': rects[obj.mask_id].tolist(),
+                    'program': expr.program,
+                    'type': expr.type,
+                }
+            )
+        pixels = {v.mask_id: v.pixels for v in views}
+        extra = {'scene_index': index, 'seed': seed, 'frame': frame, 'novel_scene': novel, 'image': im_name}
+        meta = frame_meta(client, scene, T, intr, grasps, pixels, gaps, extra)
+        (base / 'meta').mkdir(parents=True, exist_ok=True)
+        (base / 'meta' / f'{Path(im_name).stem}.json').write_text(json.dumps(meta, indent=1) + '\n')
+    return SceneRecord(index, seq_path, scene.setting, novel, items, options.frames_per_scene)

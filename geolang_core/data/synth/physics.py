@@ -1,0 +1,49 @@
+"""Every physical constant of the synthetic scenes, in one place (SI units).
+
+The grasp annotator and the simulated grasp trials (``geolang simtrial``) read the gripper
+numbers from here too, so an annotated grasp is one the simulated gripper can execute.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Physics:
+    gravity: float = -9.81
+    time_step: float = 1.0 / 240.0
+    solver_iterations: int = 30
+    # Settling: step until every object is slower than this, at most max_settle_steps.
+    settle_speed: float = 0.01
+    min_settle_steps: int = 60
+    max_settle_steps: int = 360
+    # Friction (pybullet's Coulomb, rolling and spinning coefficients).
+    table_friction: float = 0.6
+    object_friction: float = 0.8
+    spinning_friction: float = 0.002
+    rolling_friction: float = 0.0005
+    round_rolling_friction: float = 0.003  # spheres would otherwise roll off the table
+    restitution: float = 0.0
+    # Mass = density * volume, clipped: light household objects.
+    density: float = 350.0
+    min_mass: float = 0.02
+    max_mass: float = 0.6
+
+
+@dataclass(frozen=True)
+class Gripper:
+    """A parallel-jaw gripper like a Robotiq 2F-85 / DH AG-95 (the annotator's finger model)."""
+
+    max_opening: float = 0.10
+    clearance: float = 0.008  # free space per side between a finger and the object at opening
+    finger_thickness: float = 0.010  # along the closing axis
+    jaw_size: float = 0.020  # finger width, across the closing axis (the rectangle's h)
+    finger_length: float = 0.060
+    max_depth: float = 0.035  # fingertips go at most this far below the object's top
+    table_clearance: float = 0.012  # fingertips stay this far above the table
+    force: float = 40.0  # N, used by simtrial
+
+
+PHYSICS = Physics()
+GRIPPER = Gripper()
