@@ -68,7 +68,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         raise
     sub = argparse.ArgumentParser(prog=f'geolang {name}', description=help_text)
     module.add_arguments(sub)
-    args = sub.parse_args(argv[1:])
+    if getattr(module, 'PASS_UNKNOWN_ARGS', False):
+        # e.g. `geolang bench node --json --queries 5`: options the target itself parses.
+        args, unknown = sub.parse_known_args(argv[1:])
+        args.rest = [*getattr(args, 'rest', []), *unknown]
+    else:
+        args = sub.parse_args(argv[1:])
     try:
         return int(module.run(args) or 0)
     except KeyboardInterrupt:

@@ -19,12 +19,35 @@ import pytest
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
+_DOMAIN_LOCK = None
+
+
 def _pick_domain_id() -> int:
-    # 1..100: inside Fast DDS's valid range on Linux, away from the default 0.
-    return 1 + (os.getpid() % 100)
+    """Claim a ROS domain no other concurrent test session on this machine holds.
+
+    Domains 1..101 are inside Fast DDS's valid range on Linux and away from the default 0. The claim
+    is an flock held for the life of this process, so parallel sessions (and CI beside a developer)
+    never share a graph; it goes away by itself when the process ends.
+    """
+    global _DOMAIN_LOCK
+    import fcntl
+
+    start = os.getpid() % 101
+    for offset in range(101):
+        domain = 1 + (start + offset) % 101
+        handle = open(f'/tmp/geolang-ros-domain-{domain}.lock', 'w')  # noqa: SIM115 - held on purpose
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        _DOMAIN_LOCK = handle
+        return domain
+    msg = 'no free ROS_DOMAIN_ID in 1..101 for this test session'
+    raise RuntimeError(msg)
 
 
-os.environ.setdefault('GEOLANG_TEST_DOMAIN_ID', str(_pick_domain_id()))
+os.environ['GEOLANG_TEST_DOMAIN_ID'] = str(_pick_domain_id())
 os.environ['ROS_DOMAIN_ID'] = os.environ['GEOLANG_TEST_DOMAIN_ID']
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_LOCALHOST_ONLY', None)

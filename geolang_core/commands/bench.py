@@ -9,6 +9,9 @@ from __future__ import annotations
 import argparse
 import importlib
 
+# Options after the target that are not ours go to the target (see geolang_core.cli).
+PASS_UNKNOWN_ARGS = True
+
 TARGETS: dict[str, str] = {
     'model': 'geolang_core.bench.model',
     'node': 'geolang_ros.bench.node',
@@ -21,7 +24,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('target', choices=[*TARGETS, 'all'], help='what to benchmark')
     parser.add_argument('--json', action='store_true', help='print one JSON object as the last line')
     parser.add_argument('--quick', action='store_true', help='fewer repetitions (smoke run)')
-    parser.add_argument('rest', nargs=argparse.REMAINDER, help='options passed to the target')
 
 
 def run(args: argparse.Namespace) -> int:
