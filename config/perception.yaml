@@ -1,0 +1,53 @@
+# perception_node defaults: a D405 on realsense-ros >= 4.57.4, launched with
+#   ros2 launch realsense2_camera rs_launch.py align_depth.enable:=true enable_sync:=true \
+#     depth_module.depth_profile:=848x480x30 depth_module.color_profile:=848x480x30
+# Run:  perception_node --ros-args --params-file config/perception.yaml
+# Older wrappers (<= 4.57.3) name the D405 colour topic image_rect_raw: use perception_legacy_topics.yaml.
+/**:
+  ros__parameters:
+    # realsense-ros >= 4.57.4 name of the D405 colour stream (<= 4.57.3: .../color/image_rect_raw)
+    color_topic: '/camera/camera/color/image_raw'
+    # depth aligned to colour (launch realsense with align_depth.enable:=true)
+    depth_topic: '/camera/camera/aligned_depth_to_color/image_raw'
+    # intrinsics of the aligned depth = colour intrinsics
+    camera_info_topic: '/camera/camera/aligned_depth_to_color/camera_info'
+    # std_msgs/String queries; "[id=XYZ] text" carries a caller id
+    query_topic: '/grasp_query'
+    # PoseStamped of the tool in base_frame, from the DOBOT driver (eye-in-hand only)
+    tool_pose_topic: '/dobot/tool_pose'
+    # '' = the checkpoint shipped with geolang_core
+    checkpoint: ''
+    # cpu or cuda[:N]
+    device: 'cpu'
+    # target-mask probability threshold
+    mask_threshold: 0.35
+    # minimum grasp quality of a candidate (a quality-map peak)
+    quality_threshold: 0.4
+    # number of ranked grasp candidates
+    top_n: 5
+    # frame of the outputs when the colour header has no frame_id
+    camera_frame: 'camera_color_optical_frame'
+    # robot base frame of /geolang/grasp_base
+    base_frame: 'base_link'
+    # hand-eye file ('' = camera-frame results only), e.g. ~/.ros2/easy_handeye2/calibrations/nova2.calib
+    calibration_file: ''
+    # auto | easy_handeye2 | easy_handeye | geolang | none
+    calibration_type: 'auto'
+    # seconds between the colour stamp and the nearest tool pose, at most
+    tool_pose_max_gap: 0.2
+    # seconds; colour and aligned depth share one stamp with align_depth.enable
+    sync_slop: 0.02
+    # messages kept per input by the synchroniser
+    sync_queue_size: 10
+    # seconds; a query uses the newest synced frame at most this old (by arrival)
+    max_frame_age: 0.5
+    # seconds a query waits for a fresh frame
+    query_timeout: 2.0
+    # queries waiting for inference; one more gets an ERROR_QUEUE_FULL result
+    queue_size: 4
+    # metres per 16UC1 unit (realsense-ros always publishes millimetres)
+    depth_scale: 0.001
+    # publish /geolang/overlay (rgb8) when someone subscribes
+    publish_overlay: true
+    # seconds between /diagnostics messages
+    diagnostics_period: 1.0

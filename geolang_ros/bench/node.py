@@ -1,0 +1,333 @@
+"""``geolang bench node``: perception-node overhead, frame loss under inference, and node memory.
+
+Measured side by side in one run, with the same checkpoint and the same 848x480 frame:
+
+* bare ``GeoLanGPredictor.predict()`` latency in this process (on a worker thread, like the node's),
+  and query-to-GraspResult latency through a ``perception_node`` subprocess (String query out,
+  matching result back); their ratio is the node overhead (target <= 1.3);
+* colour and depth frames published at 30 Hz while the node serves queries back to back, against the
+  node's own receive counters (from /diagnostics): frames lost while inference runs (target 0);
+* the node's resident memory (VmRSS / VmHWM; target <= 1.5 GB).
+
+Bare calls and node queries alternate, so both see the same machine load: first with the stream off
+(the node answers from its latest frame), then with the 30 Hz stream on, counting frames. Without
+``--checkpoint`` a geolang-tiny model with random image weights is saved to a temporary folder: same
+architecture and cost as the shipped tiny checkpoint, no training needed. The graph is private: its
+own ROS_DOMAIN_ID (150 + pid % 50 unless set), loopback discovery only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+TARGET_RATIO = 1.3
+TARGET_RSS_MB = 1536.0
+REPO_CONFIG = Path(__file__).resolve().parents[2] / 'config'
+
+
+def parse_args(argv: list[str], quick: bool) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog='geolang bench node', description=__doc__.splitlines()[0])
+    parser.add_argument('--checkpoint', help='checkpoint to serve (default: a random-weight geolang-tiny)')
+    parser.add_argument('--queries', type=int, default=3 if quick else 10, help='queries per phase')
+    parser.add_argument('--width', type=int, default=848)
+    parser.add_argument('--height', type=int, default=480)
+    parser.add_argument('--rate', type=float, default=30.0, help='frame rate of the RGB-D stream (Hz)')
+    parser.add_argument('--startup-timeout', type=float, default=120.0, help='seconds for the node to start')
+    args = parser.parse_args(argv)
+    if args.queries < 1 or args.width < 32 or args.height < 32 or not args.rate > 0:
+        parser.error('--queries >= 1, --width/--height >= 32 and --rate > 0 are required')
+    return args
+
+
+def _private_ros_env() -> dict[str, str]:
+    # Before rclpy.init: a domain of our own so a running robot graph never sees the bench queries.
+    os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    profile = REPO_CONFIG / 'fastdds.xml'
+    if profile.is_file():
+        os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(profile))
+    return dict(os.environ)
+
+
+def _tiny_checkpoint(folder: Path) -> str:
+    import torch
+
+    from geolang_core.model import build_model, save_checkpoint
+
+    torch.manual_seed(0)
+    return str(save_checkpoint(build_model('geolang-tiny'), folder / 'geolang-tiny-random'))
+
+
+def _scene(width: int, height: int) -> tuple[np.ndarray, np.ndarray, Any]:
+    """A table at 0.45 m with one raised red box, and D405-like intrinsics at this size."""
+    from geolang_core.camera import CameraIntrinsics, D405_640x480
+
+    rgb = np.full((height, width, 3), 110, np.uint8)
+    depth = np.full((height, width), 0.45, np.float32)
+    box = (slice(height // 3, 2 * height // 3), slice(width // 3, 2 * width // 3))
+    rgb[box] = (210, 40, 40)
+    depth[box] = 0.40
+    # The D405's field of view at this width, principal point at the centre.
+    f = D405_640x480.fx * width / 640
+    return rgb, depth, CameraIntrinsics(f, f, (width - 1) / 2, (height - 1) / 2, width, height)
+
+
+def _rss_mb(pid: int) -> tuple[float, float]:
+    """(VmRSS, VmHWM) in MiB of a live process."""
+    fields = {}
+    for line in Path(f'/proc/{pid}/status').read_text().splitlines():
+        key, _, value = line.partition(':')
+        if key in ('VmRSS', 'VmHWM'):
+            fields[key] = float(value.split()[0]) / 1024.0
+    return fields.get('VmRSS', float('nan')), fields.get('VmHWM', float('nan'))
+
+
+class _BenchGraph:
+    """Camera stand-in at a fixed rate, query sender and result / diagnostics listener."""
+
+    def __init__(self, rgb: np.ndarray, depth: np.ndarray, intrinsics: Any, rate: float) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geolang_msgs.msg import GraspResult
+        from rclpy.context import Context
+        from rclpy.executors import MultiThreadedExecutor
+        from std_msgs.msg import String
+
+        from geolang_ros import qos
+        from geolang_ros.perception.d405_publisher import D405FramePublisher
+
+        self.String = String
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('geolang_bench_node', context=self.context)
+        self.camera = D405FramePublisher(self.node)
+        self.camera.set_frame(rgb, depth, intrinsics)
+        self.query_pub = self.node.create_publisher(String, '/grasp_query', qos.QUERY_QOS)
+        self.results: dict[str, tuple[float, Any]] = {}
+        self.diagnostics: dict[str, str] = {}
+        self.diagnostics_count = 0
+        self._lock = threading.Lock()
+        self.node.create_subscription(GraspResult, '/geolang/result', self._on_result, qos.RESULT_QOS)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, qos.STATUS_QOS)
+        self.streaming = False
+        self.node.create_timer(1.0 / rate, self._tick)
+        self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self._thread.start()
+
+    def _tick(self) -> None:
+        if self.streaming:
+            self.camera.publish()
+
+    def _on_result(self, msg: Any) -> None:
+        with self._lock:
+            self.results[msg.query_id] = (time.perf_counter(), msg)
+
+    def _on_diagnostics(self, msg: Any) -> None:
+        with self._lock:
+            self.diagnostics = {kv.key: kv.value for kv in msg.status[0].values}
+            self.diagnostics_count += 1
+
+    def wait(self, condition, timeout: float, what: str) -> None:
+        deadline = time.monotonic() + timeout
+        while not condition():
+            if time.monotonic() > deadline:
+                msg = f'timed out after {timeout:.0f} s waiting for {what}'
+                raise TimeoutError(msg)
+            time.sleep(0.005)
+
+    def fresh_diagnostics(self, timeout: float = 10.0) -> dict[str, str]:
+        seen = self.diagnostics_count
+        self.wait(lambda: self.diagnostics_count >= seen + 2, timeout, '/diagnostics from the node')
+        with self._lock:
+            return dict(self.diagnostics)
+
+    def query(self, query_id: str, text: str, timeout: float = 120.0) -> tuple[float, Any]:
+        """Latency (ms) from publishing the query to receiving its result, and the result."""
+        started = time.perf_counter()
+        self.query_pub.publish(self.String(data=f'[id={query_id}] {text}'))
+        self.wait(lambda: query_id in self.results, timeout, f'the result of {query_id}')
+        received, result = self.results[query_id]
+        return (received - started) * 1e3, result
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=2.0)
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def _timed_in_thread(function, *args: Any) -> float:
+    """Wall time (ms) of ``function(*args)`` on a fresh thread, as the node's inference worker runs it.
+
+    Under CPU contention torch's OpenMP pool is far slower from the main thread (0.5-8 s against
+    0.12-0.4 s for the same predict() on a loaded 2-core machine), so the main thread is no fair baseline.
+    """
+    elapsed: list[float] = []
+
+    def run() -> None:
+        started = time.perf_counter()
+        function(*args)
+        elapsed.append((time.perf_counter() - started) * 1e3)
+
+    thread = threading.Thread(target=run, name='bench-predict')
+    thread.start()
+    thread.join()
+    if not elapsed:
+        msg = 'predict() raised on the benchmark thread (see the traceback above)'
+        raise RuntimeError(msg)
+    return elapsed[0]
+
+
+def _interleaved(graph: _BenchGraph, bare_call: tuple, id_prefix: str, text: str, n: int) -> dict[str, list]:
+    """``n`` rounds of one bare predict() and one node query; latencies in ms."""
+    values: dict[str, list] = {
+        'bare': [],
+        'node': [],
+        'node_internal': [],
+        'node_inference': [],
+        'successes': [],
+    }
+    for i in range(n):
+        values['bare'].append(_timed_in_thread(*bare_call))
+        latency, result = graph.query(f'{id_prefix}{i}', text)
+        values['node'].append(latency)
+        values['node_internal'].append(result.total_time_ms)  # query arrival to result, inside the node
+        values['node_inference'].append(result.inference_time_ms)
+        values['successes'].append(bool(result.success))
+    return values
+
+
+def _start_node(checkpoint: str, env: dict[str, str]) -> subprocess.Popen:
+    command = [
+        sys.executable, '-m', 'geolang_ros.nodes.perception_node', '--ros-args',
+        # Frames are static, so idle-phase queries may use the last one (max_frame_age one hour).
+        '-p', f'checkpoint:={checkpoint}', '-p', 'max_frame_age:=3600.0', '-p', 'query_timeout:=5.0',
+        '-p', 'diagnostics_period:=0.25', '-p', 'queue_size:=2', '-p', 'publish_overlay:=false',
+    ]  # fmt: skip
+    return subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def measure(args: argparse.Namespace, checkpoint: str) -> dict[str, Any]:
+    from geolang_core.predictor import GeoLanGPredictor
+    from geolang_ros.perception.frame_buffer import SyncedFrame
+    from geolang_ros.perception.frame_decoding import decode_frame
+
+    env = _private_ros_env()
+    rgb, depth, intrinsics = _scene(args.width, args.height)
+    text = 'the red box'
+    node_process = _start_node(checkpoint, env)
+    graph = _BenchGraph(rgb, depth, intrinsics, args.rate)
+    try:
+        graph.streaming = True
+        graph.wait(
+            lambda: (
+                graph.query_pub.get_subscription_count() > 0
+                and graph.node.count_publishers('/geolang/result')
+            ),
+            args.startup_timeout,
+            'perception_node to start',
+        )
+        if node_process.poll() is not None:
+            raise RuntimeError(f'perception_node exited: {node_process.stderr.read()[-2000:]}')
+        graph.query('warmup', text)  # first query pays lazy allocations on the node side
+        graph.streaming = False
+
+        # Bare predict() gets the node's own decoding of the frame as published. Bare calls and node
+        # queries alternate, so both see the same machine load; first with the stream off (the node
+        # answers from its latest frame), then with the 30 Hz stream on, counting frames.
+        predictor = GeoLanGPredictor(checkpoint)
+        predictor.warmup((args.height, args.width))
+        camera = graph.camera
+        decoded = decode_frame(SyncedFrame(*camera.messages, time.monotonic()), 0.001)
+        bare_call = (predictor.predict, decoded.rgb, decoded.depth_m, decoded.intrinsics, text)
+        run_tag = f'bench{os.getpid()}'
+        idle = _interleaved(graph, bare_call, f'{run_tag}-idle', text, args.queries)
+        time.sleep(0.3)
+        before = graph.fresh_diagnostics()
+        published_before = camera.published
+        graph.streaming = True
+        streamed = _interleaved(graph, bare_call, f'{run_tag}-stream', text, args.queries)
+        graph.streaming = False
+        published = camera.published - published_before
+        time.sleep(0.5)  # let the last frames arrive before the final count
+        after = graph.fresh_diagnostics()
+        rss_mb, peak_rss_mb = _rss_mb(node_process.pid)
+    finally:
+        graph.close()
+        node_process.terminate()
+        try:
+            node_process.wait(10)
+        except subprocess.TimeoutExpired:
+            node_process.kill()
+
+    color = int(after['color_received']) - int(before['color_received'])
+    depth_n = int(after['depth_received']) - int(before['depth_received'])
+    figures: dict[str, Any] = {'checkpoint': checkpoint, 'frame': f'{args.width}x{args.height}'}
+    figures['queries'] = args.queries
+    for phase, values in (('idle', idle), ('streaming', streamed)):
+        medians = {key: round(statistics.median(v), 2) for key, v in values.items() if key != 'successes'}
+        figures.update({f'{phase}_{key}_ms_median': v for key, v in medians.items()})
+        figures[f'{phase}_overhead_ratio'] = round(medians['node'] / medians['bare'], 3)
+    figures['successful_results'] = sum(idle['successes']) + sum(streamed['successes'])
+    figures['overhead_target'] = TARGET_RATIO
+    figures.update(
+        {
+            'stream_rate_hz': args.rate,
+            'frames_published': published,
+            'color_received': color,
+            'depth_received': depth_n,
+            'frames_lost': max(published - color, 0) + max(published - depth_n, 0),
+            'node_rss_mb': round(rss_mb, 1),
+            'node_peak_rss_mb': round(peak_rss_mb, 1),
+            'rss_target_mb': TARGET_RSS_MB,
+        }
+    )
+    return figures
+
+
+def main(json_output: bool, quick: bool, argv: list[str]) -> int:
+    # `geolang bench node --json` hands the flags to us in argv (they follow the target).
+    json_output, quick = json_output or '--json' in argv, quick or '--quick' in argv
+    args = parse_args([a for a in argv if a not in ('--json', '--quick')], quick)
+    with tempfile.TemporaryDirectory(prefix='geolang-bench-node-') as folder:
+        checkpoint = args.checkpoint or _tiny_checkpoint(Path(folder))
+        figures = measure(args, checkpoint)
+    ok_ratio = max(figures['idle_overhead_ratio'], figures['streaming_overhead_ratio']) <= TARGET_RATIO
+    ok_frames = figures['frames_lost'] == 0
+    ok_rss = figures['node_peak_rss_mb'] <= TARGET_RSS_MB
+    print(f'frame {figures["frame"]}, {figures["queries"]} queries per phase')
+    print(f'checkpoint {figures["checkpoint"]}')
+    for phase, title in (('idle', 'stream off'), ('streaming', f'{args.rate:.0f} Hz stream on')):
+        print(
+            f'{title:>17}: bare predict() {figures[f"{phase}_bare_ms_median"]:7.1f} ms, '
+            f'node query->result {figures[f"{phase}_node_ms_median"]:7.1f} ms '
+            f'(in the node {figures[f"{phase}_node_internal_ms_median"]:.1f}, '
+            f'inference {figures[f"{phase}_node_inference_ms_median"]:.1f}), '
+            f'ratio {figures[f"{phase}_overhead_ratio"]:.3f}'
+        )
+    print(f'overhead target <= {TARGET_RATIO}: {"ok" if ok_ratio else "MISSED"}')
+    print(
+        f'{figures["stream_rate_hz"]:.0f} Hz stream while serving: published {figures["frames_published"]}, '
+        f'colour received {figures["color_received"]}, depth received {figures["depth_received"]}, '
+        f'lost {figures["frames_lost"]}  {"ok" if ok_frames else "MISSED"}'
+    )
+    print(
+        f'node RSS {figures["node_rss_mb"]:.0f} MiB (peak {figures["node_peak_rss_mb"]:.0f} MiB)   '
+        f'target <= {TARGET_RSS_MB:.0f}  {"ok" if ok_rss else "MISSED"}'
+    )
+    if json_output:
+        print(json.dumps(figures))
+    return 0

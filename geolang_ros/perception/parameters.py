@@ -1,0 +1,78 @@
+"""The perception node's parameters: names, defaults (realsense-ros D405) and validation."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+CALIBRATION_TYPES = ('auto', 'easy_handeye2', 'easy_handeye', 'geolang', 'none')
+
+
+@dataclass(frozen=True)
+class PerceptionParameters:
+    """Defaults match realsense-ros >= 4.57.4 on a D405 with ``align_depth.enable:=true``."""
+
+    color_topic: str = '/camera/camera/color/image_raw'
+    depth_topic: str = '/camera/camera/aligned_depth_to_color/image_raw'
+    camera_info_topic: str = '/camera/camera/aligned_depth_to_color/camera_info'
+    query_topic: str = '/grasp_query'
+    tool_pose_topic: str = '/dobot/tool_pose'
+    # '' = the checkpoint shipped with geolang_core.
+    checkpoint: str = ''
+    device: str = 'cpu'
+    # Target-mask probability and grasp-quality peak thresholds (CROG: 0.35 and 0.4).
+    mask_threshold: float = 0.35
+    quality_threshold: float = 0.4
+    top_n: int = 5
+    # Used for outputs when the colour header has no frame_id.
+    camera_frame: str = 'camera_color_optical_frame'
+    base_frame: str = 'base_link'
+    # '' or calibration_type 'none': camera-frame results only.
+    calibration_file: str = ''
+    calibration_type: str = 'auto'
+    # Eye-in-hand: the tool pose used must be this close (s) to the colour frame's stamp.
+    tool_pose_max_gap: float = 0.2
+    sync_slop: float = 0.02
+    sync_queue_size: int = 10
+    max_frame_age: float = 0.5
+    query_timeout: float = 2.0
+    queue_size: int = 4
+    # Metres per unit of 16UC1/mono16 depth (realsense-ros always publishes millimetres).
+    depth_scale: float = 0.001
+    publish_overlay: bool = True
+    diagnostics_period: float = 1.0
+
+    def __post_init__(self) -> None:
+        problems = []
+        if self.calibration_type not in CALIBRATION_TYPES:
+            problems.append(
+                f'calibration_type {self.calibration_type!r} is not one of {", ".join(CALIBRATION_TYPES)}'
+            )
+        for name in ('sync_slop', 'max_frame_age', 'depth_scale', 'diagnostics_period'):
+            if not getattr(self, name) > 0:
+                problems.append(f'{name} must be > 0, got {getattr(self, name)}')
+        for name in ('query_timeout', 'tool_pose_max_gap'):
+            if getattr(self, name) < 0:
+                problems.append(f'{name} must be >= 0, got {getattr(self, name)}')
+        for name in ('queue_size', 'top_n', 'sync_queue_size'):
+            if getattr(self, name) < 1:
+                problems.append(f'{name} must be >= 1, got {getattr(self, name)}')
+        if problems:
+            raise ValueError('invalid perception_node parameters: ' + '; '.join(problems))
+
+    @property
+    def uses_calibration(self) -> bool:
+        return bool(self.calibration_file) and self.calibration_type != 'none'
+
+    @classmethod
+    def defaults(cls) -> dict[str, Any]:
+        return {f.name: f.default for f in dataclasses.fields(cls)}
+
+
+def declare_and_read(node: Any) -> PerceptionParameters:
+    """Declare every parameter on an rclpy node (with its default) and return the values read back."""
+    values = {}
+    for name, default in PerceptionParameters.defaults().items():
+        values[name] = node.declare_parameter(name, default).value
+    return PerceptionParameters(**values)

@@ -1,0 +1,46 @@
+"""Recent robot tool poses, looked up by the colour frame's stamp (eye-in-hand)."""
+
+from __future__ import annotations
+
+import bisect
+import threading
+
+import numpy as np
+
+
+class ToolPoseBuffer:
+    """A short history of T_base_tool keyed by stamp (ns); ``nearest`` picks the closest in time."""
+
+    def __init__(self, capacity: int = 200) -> None:
+        self._capacity = capacity
+        self._stamps: list[int] = []
+        self._poses: list[np.ndarray] = []
+        self._lock = threading.Lock()
+
+    def add(self, stamp_ns: int, T_base_tool: np.ndarray) -> None:
+        with self._lock:
+            index = bisect.bisect(self._stamps, stamp_ns)
+            self._stamps.insert(index, stamp_ns)
+            self._poses.insert(index, np.asarray(T_base_tool, dtype=float))
+            if len(self._stamps) > self._capacity:
+                del self._stamps[0], self._poses[0]
+
+    def nearest(self, stamp_ns: int, max_gap_ns: int) -> tuple[np.ndarray | None, str]:
+        """(T_base_tool, '') for the pose closest to ``stamp_ns``, or (None, reason) when none is close."""
+        with self._lock:
+            if not self._stamps:
+                return None, 'no tool pose received yet'
+            index = bisect.bisect(self._stamps, stamp_ns)
+            candidates = [i for i in (index - 1, index) if 0 <= i < len(self._stamps)]
+            best = min(candidates, key=lambda i: abs(self._stamps[i] - stamp_ns))
+            gap_ns = abs(self._stamps[best] - stamp_ns)
+            if gap_ns > max_gap_ns:
+                return None, (
+                    f'nearest tool pose is {gap_ns / 1e9:.3f} s from the frame stamp '
+                    f'(limit {max_gap_ns / 1e9:.3f} s)'
+                )
+            return self._poses[best].copy(), ''
+
+    def __len__(self) -> int:
+        with self._lock:
+            return len(self._stamps)

@@ -1,0 +1,36 @@
+"""Fixtures shared by the perception tests: a tiny randomly initialised GeoLanG checkpoint."""
+
+from __future__ import annotations
+
+import pytest
+
+
+@pytest.fixture(scope='session')
+def tiny_checkpoint(tmp_path_factory) -> str:
+    """A geolang-tiny model at input size 128 with seeded random image weights (the text encoder is the
+    pretrained MiniLM), saved with the model's own save_checkpoint. Fast on CPU; not trained."""
+    import torch
+
+    from geolang_core.model import apply_overrides, build_model, get_preset, save_checkpoint
+
+    torch.manual_seed(0)
+    model = build_model(apply_overrides(get_preset('geolang-tiny'), {'input_size': 128}))
+    return str(save_checkpoint(model, tmp_path_factory.mktemp('checkpoint') / 'tiny128'))
+
+
+@pytest.fixture(scope='session')
+def graph():
+    """One in-process graph (own rclpy context) shared by the perception tests; see ``graph.py``."""
+    import rclpy
+    from rclpy.context import Context
+
+    from tests.perception.graph import Graph
+
+    context = Context()
+    rclpy.init(context=context)
+    g = Graph(context)
+    try:
+        yield g
+    finally:
+        g.close()
+        context.try_shutdown()
