@@ -1,0 +1,185 @@
+"""Evaluation of a GeoLanG model on an OCID-VLG-layout split: the paper's table row and its breakdowns.
+
+Per sample, as CROG: sigmoid, upsampling to the input size and the inverse letterbox take the mask to
+the original resolution, where it is binarised at 0.35 and compared with the full-resolution target;
+grasps are decoded from the quality peaks (CROG: anywhere in the image; ``grasps_in_mask`` restricts
+them to the predicted target, as the predictor does) and matched with J@1 / J@N.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset, Subset
+from tqdm import tqdm
+
+from geolang_core.data import collate
+from geolang_core.data.ocid_vlg import load_rgb, split_image_filename
+from geolang_core.metrics import MASK_THRESHOLD, SegGraspMeter
+from geolang_core.overlay import render_overlay, save_png
+from geolang_core.predictor import decode_sample
+
+ROW_KEYS = ('iou', 'pr50', 'pr60', 'pr70', 'pr80', 'pr90', 'j1', 'jn')
+ROW_TITLES = ('IoU', 'Pr@50', 'Pr@60', 'Pr@70', 'Pr@80', 'Pr@90', 'J@1', 'J@N')
+
+
+def forward_batch(
+    model: torch.nn.Module, batch: dict[str, Any], device: torch.device
+) -> dict[str, torch.Tensor]:
+    """Tokenise the batch's sentences and run the model; returns the raw output maps."""
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')  # truncation of long sentences is expected and counted elsewhere
+        tokens = model.tokenize(list(batch['sentence']))
+    return model(
+        batch['rgb'].to(device),
+        batch['depth'].to(device),
+        tokens['input_ids'].to(device),
+        tokens['attention_mask'].to(device),
+    )
+
+
+@torch.inference_mode()
+def evaluate_model(
+    model: torch.nn.Module,
+    dataset: Dataset,
+    *,
+    batch_size: int = 8,
+    device: str | torch.device = 'cpu',
+    top_n: int = 5,
+    crog_compat: bool = False,
+    grasps_in_mask: bool = False,
+    mask_threshold: float = MASK_THRESHOLD,
+    grasp_threshold: float = 0.4,
+    limit: int = 0,
+    overlays: int = 0,
+    overlay_dir: str | Path | None = None,
+    workers: int = 0,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Score ``model`` on ``dataset`` (an ``OCIDVLGDataset``). Returns ``{n, iou, pr50..pr90, j1, jn,
+    by_type, by_clutter}`` with fractions in [0, 1]; ``by_clutter`` is present when the frames' meta
+    sidecars say ``clutter``. Writes ``overlays`` PNGs to ``overlay_dir``, evenly spread over the set."""
+    device = torch.device(device)
+    if limit and limit < len(dataset):
+        dataset = Subset(dataset, range(int(limit)))
+    n_total = len(dataset)
+    if n_total == 0:
+        raise ValueError('evaluate: the dataset is empty')
+    root = _dataset_root(dataset)
+    overlay_at = (
+        set(np.linspace(0, n_total - 1, overlays).round().astype(int).tolist()) if overlays > 0 else set()
+    )
+    if overlay_at and overlay_dir is None:
+        raise ValueError('evaluate: overlays requested but no overlay_dir given')
+    meters = {'all': _meter(top_n, mask_threshold, crog_compat)}
+    by_clutter: dict[str, SegGraspMeter] = {}
+    was_training = model.training
+    model.eval()
+    input_size = int(model.config.input_size)
+    loader = DataLoader(
+        dataset, batch_size=batch_size, shuffle=False, num_workers=workers, collate_fn=collate
+    )
+    seen = 0
+    try:
+        for batch in tqdm(loader, desc='eval', unit='batch', disable=not progress, leave=False):
+            outputs = forward_batch(model, batch, device)
+            outputs = {k: v.detach().float().cpu() for k, v in outputs.items()}
+            for i in range(len(batch['sentence'])):
+                sample_out = {k: v[i] for k, v in outputs.items()}
+                inverse = batch['inverse'][i].numpy().astype(np.float64)
+                hw = tuple(batch['orig_size'][i])
+                prob, grasps = decode_sample(
+                    sample_out,
+                    inverse,
+                    hw,
+                    input_size,
+                    mask_threshold=mask_threshold,
+                    grasp_threshold=grasp_threshold,
+                    top_n=top_n,
+                    grasps_in_mask=grasps_in_mask,
+                )
+                gt_mask, gt_grasps = batch['orig_mask'][i], batch['grasps'][i]
+                expr_type = batch['expr_type'][i]
+                record = meters['all'].update(prob, gt_mask, grasps, gt_grasps, expr_type)
+                clutter = _clutter(batch['meta'][i])
+                if clutter is not None:
+                    by_clutter.setdefault(clutter, _meter(top_n, mask_threshold, crog_compat)).update(
+                        prob, gt_mask, grasps, gt_grasps, expr_type
+                    )
+                if seen in overlay_at and root is not None:
+                    _save_overlay(
+                        root, batch, i, prob > mask_threshold, grasps, record, Path(overlay_dir), seen
+                    )
+                seen += 1
+    finally:
+        model.train(was_training)
+    summary = meters['all'].summary()
+    if by_clutter:
+        summary['by_clutter'] = {name: _without_types(m.summary()) for name, m in sorted(by_clutter.items())}
+    return summary
+
+
+def format_table(summary: dict[str, Any], title: str = 'all') -> str:
+    """The paper's table row (percentages) with per-type and per-clutter rows under it."""
+    header = f'{"":<18}{"n":>6}' + ''.join(f'{t:>8}' for t in ROW_TITLES)
+    lines = [header, _row(title, summary)]
+    for group, label in (('by_type', 'type'), ('by_clutter', 'clutter')):
+        for name, values in summary.get(group, {}).items():
+            lines.append(_row(f'  {label}={name}', values))
+    return '\n'.join(lines)
+
+
+def _row(name: str, values: dict[str, Any]) -> str:
+    cells = ''.join(f'{100.0 * float(values.get(k, math.nan)):8.1f}' for k in ROW_KEYS)
+    return f'{name:<18}{int(values.get("n", 0)):>6}{cells}'
+
+
+def _meter(top_n: int, mask_threshold: float, crog_compat: bool) -> SegGraspMeter:
+    return SegGraspMeter(top_n=top_n, mask_threshold=mask_threshold, crog_compat=crog_compat)
+
+
+def _clutter(meta: dict[str, Any] | None) -> str | None:
+    if not isinstance(meta, dict) or meta.get('clutter') is None:
+        return None
+    return str(meta['clutter'])
+
+
+def _without_types(summary: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in summary.items() if k != 'by_type'}
+
+
+def _dataset_root(dataset: Dataset) -> Path | None:
+    while isinstance(dataset, Subset):
+        dataset = dataset.dataset
+    root = getattr(dataset, 'root', None)
+    return Path(root) if root is not None else None
+
+
+def _save_overlay(
+    root: Path,
+    batch: dict[str, Any],
+    i: int,
+    mask: np.ndarray,
+    grasps: list,
+    record: dict[str, Any],
+    overlay_dir: Path,
+    index: int,
+) -> None:
+    seq_path, im_name = split_image_filename(batch['scene_id'][i])
+    rgb = load_rgb(root / seq_path / 'rgb' / im_name)
+    caption = f'"{batch["sentence"][i]}"  IoU {record["iou"]:.2f}  J@1 {int(record["j1"])}'
+    image = render_overlay(
+        rgb,
+        mask,
+        grasps,
+        gt_mask=np.asarray(batch['orig_mask'][i]),
+        gt_grasps=batch['grasps'][i].numpy()[:3],
+        caption=caption,
+    )
+    overlay_dir.mkdir(parents=True, exist_ok=True)
+    save_png(str(overlay_dir / f'overlay_{index:05d}.png'), image)

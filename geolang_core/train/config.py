@@ -1,0 +1,104 @@
+"""Training configuration: one dataclass, filled from defaults, then a YAML file, then the command line."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+# The paper's learning rate (GeoLanG, Adam).
+PAPER_LR = 10**-4.5
+
+
+@dataclass
+class TrainConfig:
+    """Everything a training run depends on. ``milestones`` ≥ 1 are epochs; values in (0, 1) are fractions
+    of the run (of ``steps``/``epochs``, or of ``time_budget_min`` when that ends the run first)."""
+
+    data: str = ''
+    version: str = 'multiple'
+    train_split: str = 'train'
+    val_split: str = 'val'
+    preset: str = 'geolang-tiny'
+    model_overrides: dict[str, Any] = field(default_factory=dict)
+    out: str = 'runs/geolang'
+    epochs: int = 50
+    steps: int = 0  # > 0: stop after this many optimiser steps (whatever the epoch)
+    batch_size: int = 8  # per process
+    lr: float = PAPER_LR
+    backbone_lr_mult: float = 0.1
+    weight_decay: float = 0.0
+    milestones: list[float] = field(default_factory=lambda: [35])
+    gamma: float = 0.1
+    grad_clip: float = 0.0  # 0: no clipping (CROG)
+    seed: int = 0
+    resume: str = ''
+    val_every: int = 0  # optimiser steps between validations; 0: at the end of every epoch
+    val_limit: int = 0  # > 0: validate on the first N samples only
+    workers: int = 2
+    device: str = 'cpu'
+    amp: bool = False  # CUDA only
+    sync_bn: bool = True  # CUDA DDP only (SyncBatchNorm has no CPU kernel)
+    time_budget_min: float = 0.0  # > 0: stop (and save) before this much wall time has passed
+    augment: bool = False  # light photometric jitter; never flips (it would break left/right expressions)
+    train_limit: int = 0  # > 0: train on the first N samples only (smoke runs)
+    log_every: int = 10
+    threads: int = 0  # > 0: torch.set_num_threads per process
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad field."""
+        if not self.data:
+            raise ValueError('train: --data is required (an OCID-VLG-layout root)')
+        if not Path(self.data).is_dir():
+            raise ValueError(f'train: data root {self.data!r} is not a directory')
+        for name in ('epochs', 'batch_size', 'log_every'):
+            if getattr(self, name) < 1:
+                raise ValueError(f'train: {name} must be >= 1, got {getattr(self, name)}')
+        for name in ('steps', 'val_every', 'val_limit', 'workers', 'train_limit', 'threads'):
+            if getattr(self, name) < 0:
+                raise ValueError(f'train: {name} must be >= 0, got {getattr(self, name)}')
+        if not (math.isfinite(self.lr) and self.lr > 0):
+            raise ValueError(f'train: lr must be a positive number, got {self.lr}')
+        if self.backbone_lr_mult < 0 or self.gamma <= 0:
+            raise ValueError('train: backbone_lr_mult must be >= 0 and gamma > 0')
+        if any(m <= 0 for m in self.milestones):
+            raise ValueError(f'train: milestones must be positive, got {self.milestones}')
+        if self.device not in ('cpu', 'cuda') and not self.device.startswith('cuda:'):
+            raise ValueError(f'train: device must be cpu or cuda, got {self.device!r}')
+        if self.time_budget_min < 0:
+            raise ValueError('train: time_budget_min must be >= 0')
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def load_config(path: str | Path | None = None, **overrides: Any) -> TrainConfig:
+    """Defaults, updated from the YAML file at ``path`` (if any), then from the non-None ``overrides``."""
+    values: dict[str, Any] = {}
+    if path:
+        values.update(read_yaml(path))
+    values.update({k: v for k, v in overrides.items() if v is not None})
+    known = {f.name for f in dataclasses.fields(TrainConfig)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ValueError(
+            f'train config: unknown field(s) {", ".join(unknown)} (known: {", ".join(sorted(known))})'
+        )
+    config = TrainConfig(**values)
+    config.milestones = [float(m) for m in config.milestones]
+    return config
+
+
+def read_yaml(path: str | Path) -> dict[str, Any]:
+    """A YAML mapping from ``path``; errors name the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f'train config {path} not found')
+    data = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(data, dict):
+        raise ValueError(f'train config {path}: expected a mapping at the top level')
+    return data

@@ -1,0 +1,161 @@
+"""Evaluation: an oracle model that outputs the ground truth must score (nearly) perfectly through the
+whole decode path; a real tiny checkpoint gives the JSON keys and ranges; overlays and breakdowns."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+sys.path.insert(0, str(Path(__file__).parent / 'data'))
+from ocid_vlg_fixture import IM_A, IM_B, SEQ_A, SEQ_B, write_ocid_vlg_fixture
+
+from geolang_core.data import OCIDVLGDataset
+from geolang_core.evaluate import evaluate_model, format_table
+
+REPO = Path(__file__).resolve().parents[1]
+SMOKE = REPO / 'configs' / 'train' / 'smoke_tiny.yaml'
+KEYS = {'n', 'iou', 'pr50', 'pr60', 'pr70', 'pr80', 'pr90', 'j1', 'jn'}
+
+
+@pytest.fixture(scope='module')
+def dataset_root(tmp_path_factory) -> Path:
+    root = write_ocid_vlg_fixture(tmp_path_factory.mktemp('ocid') / 'data')
+    # Generator-style sidecars saying how cluttered each frame is.
+    for seq, im, clutter in ((SEQ_A, IM_A, 'cluttered'), (SEQ_B, IM_B, 'isolated')):
+        path = root / seq / 'meta' / f'{Path(im).stem}.json'
+        path.parent.mkdir(parents=True, exist_ok=True)
+        meta = json.loads(path.read_text()) if path.is_file() else {}
+        path.write_text(json.dumps({**meta, 'clutter': clutter}))
+    return root
+
+
+def _logit(p: torch.Tensor) -> torch.Tensor:
+    p = p.clamp(1e-4, 1 - 1e-4)
+    return torch.log(p / (1 - p))
+
+
+class OracleModel(nn.Module):
+    """Outputs each sentence's ground-truth maps (at S/4, as the real model) as logits / raw sin, cos."""
+
+    def __init__(self, dataset: OCIDVLGDataset) -> None:
+        super().__init__()
+        self.config = SimpleNamespace(input_size=dataset.input_size, max_tokens=4)
+        self.sentences, maps = [], []
+        for i in range(len(dataset)):
+            s = dataset[i]
+            self.sentences.append(s['sentence'])
+            t = {'mask': s['mask'], **s['targets']}
+            small = {k: F.avg_pool2d(v[None], 4)[0] for k, v in t.items()}
+            maps.append(
+                {
+                    'mask': (small['mask'] * 2 - 1) * 12,
+                    'quality': _logit(small['quality']),
+                    'sin': small['sin'],
+                    'cos': small['cos'],
+                    'width': _logit(small['width']),
+                }
+            )
+        self.maps = maps
+
+    def tokenize(self, texts):
+        ids = torch.tensor([[self.sentences.index(t)] for t in texts])
+        return {'input_ids': ids, 'attention_mask': torch.ones_like(ids), 'truncated': [False] * len(texts)}
+
+    def forward(self, rgb, depth, input_ids, attention_mask):
+        return {k: torch.stack([self.maps[int(i)][k] for i in input_ids[:, 0]]) for k in self.maps[0]}
+
+
+def test_oracle_scores_perfectly_through_the_decode_path(dataset_root, tmp_path):
+    dataset = OCIDVLGDataset(dataset_root, 'multiple', 'test', input_size=320)
+    summary = evaluate_model(
+        OracleModel(dataset), dataset, batch_size=2, overlays=2, overlay_dir=tmp_path, progress=False
+    )
+    assert summary['n'] == 2
+    # Not 1.0: the maps live at S/4 (80x80 for a 640x480 image), so edges are a few pixels soft.
+    assert summary['iou'] > 0.85 and summary['pr80'] == 1.0
+    assert summary['j1'] == 1.0 and summary['jn'] == 1.0
+    assert set(summary['by_type']) == {'attribute', 'name'}  # from the fixture's refer_types.json
+    assert summary['by_clutter']['cluttered']['n'] + summary['by_clutter']['isolated']['n'] == 2
+    pngs = sorted(tmp_path.glob('*.png'))
+    assert len(pngs) == 2 and all(p.read_bytes()[:4] == b'\x89PNG' for p in pngs)
+
+
+def test_a_wrong_mask_scores_zero(dataset_root):
+    dataset = OCIDVLGDataset(dataset_root, 'multiple', 'test', input_size=320)
+    oracle = OracleModel(dataset)
+    for maps in oracle.maps:
+        maps['mask'] = -maps['mask']  # everything but the target
+        maps['sin'] = -maps['sin']  # angles mirrored: 45 degrees -> -45 degrees, 90 off
+    summary = evaluate_model(oracle, dataset, progress=False)
+    assert summary['iou'] < 0.1 and summary['pr50'] == 0.0
+    assert summary['j1'] == 0.0
+    # CROG's angle test wrongly accepts these mirrored angles (|a + b| <= 30). Then only the IoU decides:
+    # the green grasp (42x20 px) overlaps its perpendicular twin by IoU 400/1298 = 0.31 > 0.25, the blue
+    # one (57x20 px) by 400/1864 = 0.21, so exactly one of the two samples is (wrongly) a success.
+    crog = evaluate_model(oracle, dataset, progress=False, crog_compat=True)
+    assert crog['j1'] == 0.5
+
+
+def test_table_has_the_paper_columns_and_breakdowns(dataset_root):
+    dataset = OCIDVLGDataset(dataset_root, 'multiple', 'test', input_size=320)
+    table = format_table(evaluate_model(OracleModel(dataset), dataset, progress=False), 'multiple/test')
+    header, row, *rest = table.splitlines()
+    for title in ('IoU', 'Pr@50', 'Pr@90', 'J@1', 'J@N'):
+        assert title in header
+    assert row.startswith('multiple/test') and '100.0' in row
+    assert any('type=name' in r for r in rest) and any('clutter=isolated' in r for r in rest)
+
+
+def test_eval_cli_json_last_line(dataset_root, tmp_path, capsys):
+    from geolang_core.cli import main
+    from geolang_core.model import apply_overrides, build_model, get_preset, save_checkpoint
+    from geolang_core.train.config import read_yaml
+
+    torch.manual_seed(0)
+    model = build_model(apply_overrides(get_preset('geolang-tiny'), read_yaml(SMOKE)['model_overrides']))
+    checkpoint = save_checkpoint(model, tmp_path / 'tiny')
+    code = main(
+        [
+            *('eval', '--data', str(dataset_root), '--checkpoint', str(checkpoint), '--json', '--quiet'),
+            *('--overlays', '1', '--overlay-dir', str(tmp_path / 'ov')),
+        ]
+    )
+    assert code == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    result = json.loads(out[-1])
+    assert set(result) >= KEYS and 'by_type' in result and 'by_clutter' in result
+    assert result['n'] == 2
+    for key in KEYS - {'n'}:
+        assert 0.0 <= result[key] <= 1.0
+    assert len(list((tmp_path / 'ov').glob('*.png'))) == 1
+
+
+def test_eval_cli_missing_checkpoint_is_a_clear_error(dataset_root, tmp_path, capsys):
+    from geolang_core.cli import main
+
+    assert (
+        main(['eval', '--data', str(dataset_root), '--checkpoint', str(tmp_path / 'none.safetensors')]) == 2
+    )
+    assert 'none.safetensors' in capsys.readouterr().err
+
+
+def test_overlay_draws_mask_and_grasps():
+    from geolang_core.grasp import GraspRect
+    from geolang_core.overlay import render_overlay
+
+    rgb = np.zeros((60, 80, 3), np.uint8)
+    mask = np.zeros((60, 80), bool)
+    mask[10:20, 10:20] = True
+    out = render_overlay(rgb, mask, [GraspRect(50, 30, 20, 6, 0.0, 0.9)], caption='x')
+    assert out.shape == rgb.shape and not rgb.any()  # input untouched
+    assert out[15, 15].any() and out[30, 50].any()  # tinted mask, grasp centre dot
+    with pytest.raises(ValueError, match='mask is'):
+        render_overlay(rgb, np.zeros((5, 5), bool))

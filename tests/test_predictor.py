@@ -1,0 +1,302 @@
+"""GeoLanGPredictor: geometry (back-projection, width, yaw, pose), depth handling, error results,
+thread safety, timings, a real tiny checkpoint, and ``geolang predict --json``."""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import cv2
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+from geolang_core.camera import CameraIntrinsics
+from geolang_core.grasp import GraspRect
+from geolang_core.predictor import (
+    ErrorCode,
+    GeoLanGPredictor,
+    depth_to_metres,
+    grasp_from_rect,
+    metric_width,
+    robust_depth,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+SMOKE = REPO / 'configs' / 'train' / 'smoke_tiny.yaml'
+K = CameraIntrinsics(fx=400.0, fy=420.0, cx=320.0, cy=240.0, width=640, height=480)
+
+
+# --- geometry -------------------------------------------------------------------------------------
+
+
+def test_grasp_at_a_known_pixel_back_projects_to_the_right_point():
+    depth = np.full((480, 640), 0.8, np.float32)
+    depth[290:311, 390:411] = 0.5  # the object's top at 0.5 m around (400, 300)
+    rect = GraspRect(400.0, 300.0, 80.0, 20.0, 0.0, 0.9)
+    g = grasp_from_rect(rect, depth, K)
+    assert g.valid and g.depth_m == pytest.approx(0.5)
+    np.testing.assert_allclose(g.position_m, [(400 - 320) * 0.5 / 400, (300 - 240) * 0.5 / 420, 0.5])
+    assert g.width_m == pytest.approx(80 * 0.5 / 400)  # along u: fx
+    np.testing.assert_allclose(g.pose[:3, 3], g.position_m)
+    np.testing.assert_allclose(g.pose[:3, 2], [0, 0, 1], atol=1e-12)  # approach = optical axis
+    assert g.quality == pytest.approx(0.9)
+
+
+@pytest.mark.parametrize('angle_deg', [30.0, -60.0, 90.0])
+def test_closing_axis_projects_onto_the_image_opening_axis(angle_deg):
+    a = math.radians(angle_deg)
+    depth = np.full((480, 640), 0.6, np.float32)
+    g = grasp_from_rect(GraspRect(300.0, 200.0, 50.0, 20.0, a, 0.5), depth, K)
+    # Counter-clockwise on screen is clockwise about +z (y points down); fx != fy bends it slightly.
+    assert g.yaw_rad == pytest.approx(math.atan2(-math.sin(a) / K.fy, math.cos(a) / K.fx))
+    square = CameraIntrinsics(fx=400.0, fy=400.0, cx=320.0, cy=240.0, width=640, height=480)
+    assert grasp_from_rect(g.rect, depth, square).yaw_rad == pytest.approx(-a)
+    R = g.pose[:3, :3]
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+    assert np.linalg.det(R) == pytest.approx(1.0)
+    # A point a little along +x (the closing axis) must appear along the rectangle's opening axis.
+    tip = K.project(g.position_m + 0.02 * R[:, 0])
+    direction = (tip - [300.0, 200.0]) / np.linalg.norm(tip - [300.0, 200.0])
+    np.testing.assert_allclose(direction, [math.cos(a), -math.sin(a)], atol=1e-9)
+    # Width in metres: the jaws' two ends back-projected at the grasp depth are width_m apart.
+    ends = [K.backproject(300 + s * 25 * math.cos(a), 200 - s * 25 * math.sin(a), 0.6) for s in (-1, 1)]
+    assert g.width_m == pytest.approx(np.linalg.norm(ends[1] - ends[0]))
+
+
+def test_robust_depth_uses_the_median_of_valid_pixels_and_prefers_the_mask():
+    depth = np.full((50, 50), 0.40, np.float32)
+    depth[20:31, 20:31] = np.nan
+    assert math.isnan(robust_depth(depth, 25, 25, radius=3))  # a hole everywhere in the window
+    depth[25, 25] = 0.0
+    depth[22:28, 22] = 0.30  # a column of valid pixels inside the window
+    depth[24, 24] = np.inf
+    assert robust_depth(depth, 25, 25, radius=3) == pytest.approx(0.30)
+    depth = np.full((50, 50), 0.70, np.float32)  # the table
+    mask = np.zeros((50, 50), bool)
+    mask[:, :24] = True
+    depth[:, :24] = 0.45  # the object on the left
+    assert robust_depth(depth, 25, 25, radius=3) == pytest.approx(0.70)  # majority: table
+    assert robust_depth(depth, 25, 25, mask=mask, radius=3) == pytest.approx(0.45)  # restricted to the target
+    assert math.isnan(robust_depth(depth, 80, 25))  # outside the image
+
+
+def test_depth_conversion_and_width_helper():
+    raw = np.array([[500, 0], [65535, 1200]], np.uint16)
+    np.testing.assert_allclose(depth_to_metres(raw), [[0.5, 0.0], [65.535, 1.2]], rtol=1e-6)
+    np.testing.assert_allclose(depth_to_metres(raw, 0.0001), [[0.05, 0.0], [6.5535, 0.12]], rtol=1e-6)
+    metres = np.array([[0.5, np.nan], [np.inf, -1.0]], np.float32)
+    np.testing.assert_array_equal(depth_to_metres(metres), [[0.5, 0.0], [0.0, 0.0]])
+    with pytest.raises(ValueError, match='uint16 or float'):
+        depth_to_metres(np.zeros((2, 2), bool))
+    with pytest.raises(ValueError, match='depth_scale'):
+        depth_to_metres(raw, -1.0)
+    assert metric_width(100, math.pi / 2, 0.42, K) == pytest.approx(100 * 0.42 / 420)  # along v: fy
+
+
+# --- the predictor around a model with known outputs ----------------------------------------------
+
+
+class BlobModel(nn.Module):
+    """A stand-in network: the target is a square in the middle of the input, with one grasp peak at its
+    centre (angle ``angle``, width 0.3·100 px); it records whether two forwards ever overlapped."""
+
+    def __init__(self, input_size: int = 64, angle: float = 0.4) -> None:
+        super().__init__()
+        self.config = SimpleNamespace(input_size=input_size, max_tokens=6)
+        self.angle, self.active, self.overlapped, self.calls = angle, 0, False, 0
+
+    def tokenize(self, texts):
+        ids = torch.tensor([[1 + (hash(w) % 100) for w in (t.split() + ['.'] * 6)[:6]] for t in texts])
+        return {
+            'input_ids': ids,
+            'attention_mask': torch.ones_like(ids),
+            'truncated': [len(t.split()) > 6 for t in texts],
+        }
+
+    def forward(self, rgb, depth, input_ids, attention_mask):
+        self.active += 1
+        self.calls += 1
+        self.overlapped |= self.active > 1
+        time.sleep(0.01)  # widen the window in which unsynchronised calls would overlap
+        b, s = rgb.shape[0], self.config.input_size // 4
+        yy, xx = torch.meshgrid(torch.arange(s), torch.arange(s), indexing='ij')
+        c = (s - 1) / 2  # the input centre, between cells
+        inside = ((yy - c).abs() < s / 6) & ((xx - c).abs() < s / 6)
+        quality = torch.exp(-((yy - c) ** 2 + (xx - c) ** 2) / 4.0)
+        maps = {
+            'mask': torch.where(inside, 8.0, -8.0),
+            'quality': torch.logit(quality.clamp(1e-4, 0.99)),
+            'sin': torch.full((s, s), math.sin(2 * self.angle)),
+            'cos': torch.full((s, s), math.cos(2 * self.angle)),
+            'width': torch.full((s, s), math.log(0.3 / 0.7)),
+        }
+        self.active -= 1
+        return {k: v.expand(b, 1, s, s).clone() for k, v in maps.items()}
+
+
+def _frame(h: int = 480, w: int = 640, depth_m: float = 0.5):
+    rgb = np.random.default_rng(0).integers(0, 255, (h, w, 3), dtype=np.uint8)
+    return rgb, np.full((h, w), depth_m, np.float32)
+
+
+def test_prediction_shapes_grasps_and_timings():
+    predictor = GeoLanGPredictor(model=BlobModel(angle=0.4))
+    rgb, depth = _frame()
+    p = predictor.predict(rgb, depth, K, 'the red mug')
+    assert p.success and p.error_code == ErrorCode.ERROR_NONE
+    assert p.mask.shape == (480, 640) and p.mask.dtype == bool
+    ys, xs = np.nonzero(p.mask)
+    assert abs(xs.mean() - 320) < 8 and abs(ys.mean() - 240) < 8  # the square sits in the middle
+    assert 0.8 < p.mask_score <= 1.0 and p.mask_area_px == int(p.mask.sum())
+    best = p.best
+    assert best is p.grasps[0] and best.valid
+    assert best.rect.angle_rad == pytest.approx(0.4, abs=1e-4) and best.rect.w == pytest.approx(
+        30.0, rel=1e-3
+    )
+    np.testing.assert_allclose(best.position_m, K.backproject(best.rect.cx, best.rect.cy, 0.5))
+    assert set(p.timings_ms) == {'preprocess', 'text', 'model', 'decode', 'total'}
+    assert all(v >= 0 for v in p.timings_ms.values())
+    assert p.timings_ms['total'] >= p.timings_ms['model'] >= 10.0  # the model sleeps 10 ms
+    data = json.loads(json.dumps(p.to_dict()))
+    assert {'success', 'message', 'mask_area_px', 'mask_score', 'grasps', 'timings_ms'} <= set(data)
+    assert set(data['grasps'][0]['rect']) == {'cx', 'cy', 'w', 'h', 'angle_deg'}
+
+
+def test_any_image_size_and_uint16_depth():
+    predictor = GeoLanGPredictor(model=BlobModel())
+    rgb, _ = _frame(300, 500)
+    depth = np.full((300, 500), 450, np.uint16)
+    p = predictor.predict(rgb, depth, K.scaled(500, 300), 'the ball')
+    assert p.success and p.mask.shape == (300, 500)
+    assert p.best.depth_m == pytest.approx(0.45)
+
+
+def test_empty_query_is_an_error_result():
+    predictor = GeoLanGPredictor(model=BlobModel())
+    rgb, depth = _frame()
+    for query in ('', '   \t'):
+        p = predictor.predict(rgb, depth, K, query)
+        assert not p.success and p.error_code == ErrorCode.ERROR_EMPTY_QUERY and 'empty' in p.message
+    assert predictor.model.calls == 0
+
+
+def test_no_valid_depth_gives_invalid_grasps_and_no_success():
+    predictor = GeoLanGPredictor(model=BlobModel())
+    rgb, _ = _frame()
+    for depth in (np.zeros((480, 640), np.uint16), np.full((480, 640), np.nan, np.float32)):
+        p = predictor.predict(rgb, depth, K, 'the mug')
+        assert not p.success and p.error_code == ErrorCode.ERROR_INVALID_DEPTH
+        assert 'depth' in p.message and p.grasps and not any(g.valid for g in p.grasps)
+        assert p.mask.any()  # the target is still reported
+        assert json.dumps(p.to_dict())  # NaNs become null, still valid JSON
+
+
+def test_nan_and_inf_depth_at_the_centre_fall_back_to_the_valid_pixels():
+    predictor = GeoLanGPredictor(model=BlobModel())
+    rgb, depth = _frame(depth_m=0.5)
+    centre = predictor.predict(rgb, depth, K, 'the mug').best.rect
+    u, v = round(centre.cx), round(centre.cy)
+    depth[v - 10 : v + 11, u - 10 : u + 11] = np.nan
+    depth[v, u] = 0.52  # a single valid reading in the hole
+    depth[v - 1, u - 1] = np.inf
+    p = predictor.predict(rgb, depth, K, 'the mug')
+    assert p.success and p.best.depth_m == pytest.approx(0.52) and math.isfinite(p.best.position_m[2])
+
+
+def test_size_mismatches_are_error_results_and_bad_arrays_raise():
+    predictor = GeoLanGPredictor(model=BlobModel())
+    rgb, depth = _frame()
+    p = predictor.predict(rgb, depth[:240], K, 'the mug')
+    assert not p.success and p.error_code == ErrorCode.ERROR_SIZE_MISMATCH and '640x240' in p.message
+    p = predictor.predict(rgb, depth, K.scaled(320, 240), 'the mug')
+    assert p.error_code == ErrorCode.ERROR_SIZE_MISMATCH and 'intrinsics' in p.message
+    with pytest.raises(ValueError, match='uint8'):
+        predictor.predict(rgb.astype(np.float32), depth, K, 'the mug')
+
+
+def test_long_query_is_truncated_with_a_warning():
+    predictor = GeoLanGPredictor(model=BlobModel())
+    rgb, depth = _frame()
+    p = predictor.predict(rgb, depth, K, 'pick up the small red mug that is left of the bowl please')
+    assert p.success and any('truncated' in w for w in p.warnings) and 'truncated' in p.message
+
+
+def test_two_threads_share_one_predictor_safely():
+    model = BlobModel()
+    predictor = GeoLanGPredictor(model=model)
+    rgb, depth = _frame()
+    reference = predictor.predict(rgb, depth, K, 'the mug')
+    results, errors = [], []
+
+    def worker():
+        try:
+            for _ in range(4):
+                results.append(predictor.predict(rgb, depth, K, 'the mug'))
+        except Exception as err:
+            errors.append(err)
+
+    threads = [threading.Thread(target=worker) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=30)
+    assert not errors and len(results) == 8
+    assert not model.overlapped, 'two forwards ran at once: the predictor lock is missing'
+    for r in results:
+        np.testing.assert_array_equal(r.mask, reference.mask)
+        np.testing.assert_allclose(r.best.position_m, reference.best.position_m)
+
+
+# --- a real (tiny, untrained) checkpoint ------------------------------------------------------------
+
+
+@pytest.fixture(scope='module')
+def tiny_checkpoint(tmp_path_factory) -> Path:
+    from geolang_core.model import apply_overrides, build_model, get_preset, save_checkpoint
+    from geolang_core.train.config import read_yaml
+
+    torch.manual_seed(0)
+    model = build_model(apply_overrides(get_preset('geolang-tiny'), read_yaml(SMOKE)['model_overrides']))
+    return save_checkpoint(model, tmp_path_factory.mktemp('ckpt') / 'tiny')
+
+
+def test_real_checkpoint_predicts_and_warms_up(tiny_checkpoint):
+    predictor = GeoLanGPredictor(tiny_checkpoint, top_n=3)
+    assert predictor.warmup() > 0
+    rgb, depth = _frame()
+    p = predictor.predict(rgb, depth, K, 'the blue bowl')
+    assert p.mask.shape == (480, 640) and len(p.grasps) <= 3
+    assert p.error_code in {int(c) for c in ErrorCode}
+    assert set(p.timings_ms) == {'preprocess', 'text', 'model', 'decode', 'total'}
+
+
+def test_missing_checkpoints_are_clear_errors(tmp_path, monkeypatch):
+    with pytest.raises(FileNotFoundError, match=r'nothing\.safetensors'):
+        GeoLanGPredictor(tmp_path / 'nothing.safetensors')
+    monkeypatch.setenv('GEOLANG_CHECKPOINT', str(tmp_path / 'gone.safetensors'))
+    with pytest.raises(FileNotFoundError, match=r'gone\.safetensors'):
+        GeoLanGPredictor()
+
+
+def test_predict_cli_json_last_line(tiny_checkpoint, tmp_path, capsys):
+    from geolang_core.cli import main
+
+    rgb, _ = _frame()
+    cv2.imwrite(str(tmp_path / 'rgb.png'), rgb)
+    cv2.imwrite(str(tmp_path / 'depth.png'), np.full((480, 640), 500, np.uint16))
+    args = ['predict', '--rgb', str(tmp_path / 'rgb.png'), '--depth', str(tmp_path / 'depth.png')]
+    args += ['--intrinsics', '400,420,320,240', '--query', 'the mug', '--checkpoint', str(tiny_checkpoint)]
+    code = main([*args, '--json', '--out', str(tmp_path / 'overlay.png')])
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert code == (0 if result['success'] else 1)
+    assert {'success', 'message', 'mask_area_px', 'mask_score', 'grasps', 'timings_ms'} <= set(result)
+    for g in result['grasps']:
+        assert {'position_m', 'yaw_rad', 'width_m', 'quality', 'rect'} <= set(g) and len(g['position_m']) == 3
+    assert cv2.imread(str(tmp_path / 'overlay.png')).shape == (480, 640, 3)
+    assert main(['predict', '--rgb', str(tmp_path / 'none.png'), '--depth', 'x.png', '--query', 'a']) == 2

@@ -1,0 +1,168 @@
+"""Training: the loop on a tiny model and the hand-made OCID-VLG fixture, resume, DDP (2 gloo processes),
+the time budget, and the optimiser / schedule rules."""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+sys.path.insert(0, str(Path(__file__).parent / 'data'))
+from ocid_vlg_fixture import write_ocid_vlg_fixture
+
+from geolang_core.commands.train import parse_number
+from geolang_core.train import PAPER_LR, load_config, train
+from geolang_core.train.schedule import build_optimizer, milestones_passed
+
+REPO = Path(__file__).resolve().parents[1]
+SMOKE = REPO / 'configs' / 'train' / 'smoke_tiny.yaml'
+
+
+@pytest.fixture(scope='module')
+def dataset_root(tmp_path_factory) -> Path:
+    return write_ocid_vlg_fixture(tmp_path_factory.mktemp('ocid') / 'data')
+
+
+@pytest.fixture(autouse=True)
+def _restore_threads():
+    threads = torch.get_num_threads()
+    yield
+    torch.set_num_threads(threads)
+
+
+def _weights(path: Path) -> dict[str, torch.Tensor]:
+    from safetensors.torch import load_file
+
+    return load_file(str(path))
+
+
+def test_two_step_run_writes_checkpoints_curves_and_history(dataset_root, tmp_path):
+    out = tmp_path / 'run'
+    summary = train(load_config(SMOKE, data=str(dataset_root), out=str(out)))
+    assert summary['steps'] == 2 and summary['stopped'] == 'done'
+    for name in ('last', 'best_iou', 'best_j1'):
+        assert (out / f'{name}.safetensors').is_file() and (out / f'{name}.json').is_file()
+    assert (out / 'curves.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    history = json.loads((out / 'history.json').read_text())
+    assert [r['step'] for r in history['train']] == [1, 2]
+    assert all(
+        r['loss'] > 0 and set(r['parts']) == {'mask', 'quality', 'sin', 'cos', 'width'}
+        for r in history['train']
+    )
+    assert [r['step'] for r in history['val']] == [1, 2]  # val_every 1
+    assert all(0.0 <= r['iou'] <= 1.0 and 0.0 <= r['j1'] <= 1.0 for r in history['val'])
+    # The milestone at half the run divides the lr by 10 for the second step.
+    assert history['train'][0]['lr'] == pytest.approx(PAPER_LR)
+    assert history['train'][1]['lr'] == pytest.approx(PAPER_LR * 0.1)
+
+    from geolang_core.model import load_checkpoint
+
+    model = load_checkpoint(out / 'best_j1.safetensors')
+    assert model.config.input_size == 64
+    assert model.checkpoint_meta['best_by'] == 'j1' and model.checkpoint_meta['step'] >= 1
+
+
+def test_resume_continues_exactly_where_it_stopped(dataset_root, tmp_path):
+    common = {'data': str(dataset_root), 'val_every': 2, 'milestones': [35]}
+    straight, split = tmp_path / 'straight', tmp_path / 'split'
+    train(load_config(SMOKE, out=str(straight), steps=4, **common))
+    first = train(load_config(SMOKE, out=str(split), steps=2, **common))
+    assert first['steps'] == 2
+    resumed = train(load_config(SMOKE, out=str(split), steps=4, resume=str(split), **common))
+    assert resumed['steps'] == 4
+    a, b = _weights(straight / 'last.safetensors'), _weights(split / 'last.safetensors')
+    assert a.keys() == b.keys()
+    assert all(torch.equal(a[k], b[k]) for k in a), 'a resumed run must reproduce the uninterrupted one'
+    history = json.loads((split / 'history.json').read_text())
+    assert [r['step'] for r in history['train']] == [1, 2, 3, 4]
+
+
+def test_resume_from_a_missing_state_names_the_path(dataset_root, tmp_path):
+    with pytest.raises(FileNotFoundError, match=r'train_state\.pt'):
+        train(load_config(SMOKE, data=str(dataset_root), out=str(tmp_path / 'x'), resume=str(tmp_path)))
+
+
+def test_time_budget_stops_early_and_still_saves(dataset_root, tmp_path):
+    out = tmp_path / 'budget'
+    # 0.2 min is less than the 15 s reserve the loop keeps for the final validation and save.
+    summary = train(load_config(SMOKE, data=str(dataset_root), out=str(out), steps=1000, time_budget_min=0.2))
+    assert summary['stopped'] == 'time budget'
+    assert 1 <= summary['steps'] < 1000
+    assert (out / 'last.safetensors').is_file() and (out / 'train_state.pt').is_file()
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def test_ddp_two_gloo_processes_two_steps(dataset_root, tmp_path, ros_env):
+    out = tmp_path / 'ddp'
+    torchrun = Path(sys.executable).parent / 'torchrun'
+    env = {**ros_env, 'OMP_NUM_THREADS': '1', 'GLOO_SOCKET_IFNAME': 'lo'}
+    cmd = [
+        str(torchrun),
+        '--nnodes=1',
+        '--nproc_per_node=2',
+        '--master_addr=127.0.0.1',
+        f'--master_port={_free_port()}',
+        '-m',
+        'geolang_core.cli',
+        'train',
+        '--config',
+        str(SMOKE),
+        '--data',
+        str(dataset_root),
+        '--out',
+        str(out),
+        '--json',
+    ]
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=240, cwd=REPO)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert summary['world_size'] == 2 and summary['steps'] == 2
+    assert (out / 'last.safetensors').is_file()
+    assert json.loads((out / 'last.json').read_text())['extra']['world_size'] == 2
+
+
+def test_optimizer_puts_the_backbone_at_its_multiplier():
+    from geolang_core.model import apply_overrides, build_model, get_preset
+    from geolang_core.train.config import read_yaml
+
+    overrides = read_yaml(SMOKE)['model_overrides']
+    model = build_model(apply_overrides(get_preset('geolang-tiny'), overrides))
+    optimizer = build_optimizer(model, 1e-3, 0.1)
+    groups = {g['name']: g for g in optimizer.param_groups}
+    assert groups['head']['lr'] == pytest.approx(1e-3) and groups['backbone']['lr'] == pytest.approx(1e-4)
+    backbone_ids = {id(p) for p in model.encoder.parameters()}
+    assert all(id(p) in backbone_ids for p in groups['backbone']['params'])
+    trainable = {id(p) for p in model.parameters() if p.requires_grad}
+    in_groups = [id(p) for g in optimizer.param_groups for p in g['params']]
+    assert set(in_groups) == trainable and len(in_groups) == len(
+        trainable
+    )  # frozen BERT left out, no duplicates
+
+
+def test_milestones_count_epochs_or_run_fractions():
+    assert milestones_passed([35], epoch_progress=34.9, run_fraction=0.99) == 0
+    assert milestones_passed([35], epoch_progress=35.0, run_fraction=0.0) == 1
+    assert milestones_passed([0.5, 0.8], epoch_progress=0.0, run_fraction=0.6) == 1
+    assert milestones_passed([10, 0.8], epoch_progress=12, run_fraction=0.9) == 2
+
+
+def test_config_and_cli_parsing_errors_name_the_problem(tmp_path):
+    assert parse_number('10**-4.5') == pytest.approx(10**-4.5)
+    assert parse_number('10^-4.5') == pytest.approx(PAPER_LR)
+    assert parse_number('3e-5') == pytest.approx(3e-5)
+    with pytest.raises(ValueError, match='bogus'):
+        load_config(SMOKE, bogus=1)
+    with pytest.raises(ValueError, match='not a directory'):
+        load_config(SMOKE, data=str(tmp_path / 'nowhere')).validate()
+    with pytest.raises(ValueError, match='batch_size'):
+        load_config(SMOKE, data=str(tmp_path), batch_size=0).validate()
