@@ -10,7 +10,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export FASTRTPS_DEFAULT_PROFILES_FILE := $(CURDIR)/config/fastdds.xml
 export PYTHONUNBUFFERED := 1
 
-.PHONY: setup test demo bench lint format clean distclean
+.PHONY: setup test demo bench lint format clean distclean bags shipped-checkpoint eval-shipped
 
 setup: $(STAMP)
 
@@ -26,6 +26,24 @@ demo: setup
 
 bench: setup
 	$(VPY) -m geolang_core.cli bench all
+
+# Rebuild the bundled CI/demo bags (deterministic: byte-identical output for the same seed).
+bags: setup
+	$(VPY) -m geolang_ros.demo.make_bags --out bags/ --seed 7
+
+# Reproduce the shipped checkpoint from scratch (about 75 min on a 2-core CPU: 8 min data, 65 min training).
+shipped-checkpoint: setup
+	$(VPY) -m geolang_core.cli synth --out data/synth_train --scenes 600 --seed 1000
+	$(VPY) -m geolang_core.cli train --config configs/train/shipped_tiny.yaml --data data/synth_train \
+	    --out runs/shipped-tiny --threads 1 --workers 1 --time-budget 65
+	cp runs/shipped-tiny/best_j1.safetensors geolang_core/checkpoints/geolang-tiny-synth.safetensors
+	cp runs/shipped-tiny/best_j1.json geolang_core/checkpoints/geolang-tiny-synth.json
+
+# Score the shipped checkpoint on a fresh synthetic set (a seed not used in training).
+eval-shipped: setup
+	$(VPY) -m geolang_core.cli synth --out data/synth_eval --scenes 150 --seed 777
+	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version multiple --split test
+	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version novel-instances --split test
 
 lint: setup
 	$(VENV)/bin/ruff check geolang_core geolang_ros tests launch

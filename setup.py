@@ -1,5 +1,6 @@
 """ament_python package geolang_ros: installs geolang_core (no ROS) and geolang_ros (rclpy nodes)."""
 
+import os
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -22,6 +23,11 @@ setup(
         ('share/' + PACKAGE_NAME, ['package.xml']),
         ('share/' + PACKAGE_NAME + '/launch', glob('launch/*.launch.py') + glob('launch/*.yaml')),
         ('share/' + PACKAGE_NAME + '/config', glob('config/*.yaml') + glob('config/*.xml')),
+        ('share/' + PACKAGE_NAME + '/bags', [f for f in glob('bags/*') if os.path.isfile(f)]),
+        *[
+            ('share/' + PACKAGE_NAME + '/' + d, [f for f in glob(d + '/*') if os.path.isfile(f)])
+            for d in sorted(glob('bags/*/'))
+        ],
     ],
     install_requires=['setuptools'],
     zip_safe=False,

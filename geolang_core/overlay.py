@@ -55,8 +55,15 @@ def draw_grasp(
 
 
 def draw_text(image: np.ndarray, text: str, origin: tuple[int, int] = (6, 18)) -> None:
-    """A caption with a dark outline so it reads on any background."""
-    cv2.putText(image, text, origin, cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 3, cv2.LINE_AA)
+    """A caption on a dark banner so it reads on any background.
+
+    (A thick black outline under the text garbles the glyph spacing with OpenCV 5, hence the banner.)
+    """
+    (text_w, text_h), baseline = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1)
+    x, y = origin
+    x0, y0 = max(x - 3, 0), max(y - text_h - 4, 0)
+    x1, y1 = min(x + text_w + 3, image.shape[1]), min(y + baseline + 2, image.shape[0])
+    image[y0:y1, x0:x1] = (image[y0:y1, x0:x1] * 0.35).astype(image.dtype)
     cv2.putText(image, text, origin, cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
 
 
