@@ -4,4 +4,5 @@
 nodes:
   - name: perception
     executable: perception_node
+    params_file: ../config/perception.yaml
     required: true

@@ -5,7 +5,9 @@ grace_period: 5.0
 nodes:
   - name: perception
     executable: perception_node
+    params_file: ../config/perception.yaml
     required: true
   - name: dobot_driver
     executable: dobot_driver_node
+    params_file: ../config/dobot_driver.yaml
     required: true
