@@ -1,0 +1,126 @@
+"""Checkpoints: ``name.safetensors`` (weights) + ``name.json`` (config, text-encoder identity, extra).
+
+No pickles. A frozen pretrained text encoder is not stored: the JSON names the package, version
+and sha256 of the weights it expects, and loading checks the installed ones match. Loading is
+strict: missing or unexpected keys, or a shape mismatch, raise an error that names them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+
+from .build import build_model
+from .config import GeoLanGConfig
+from .text_encoder import text_weights_identity
+
+FORMAT = 'geolang-checkpoint'
+FORMAT_VERSION = 1
+TEXT_PREFIX = 'text.bert.'
+
+
+def checkpoint_paths(path: str | os.PathLike) -> tuple[Path, Path]:
+    """(weights, sidecar) for ``x``, ``x.safetensors`` or ``x.json``."""
+    path = Path(path)
+    stem = path.with_suffix('') if path.suffix in ('.safetensors', '.json') else path
+    return stem.with_name(stem.name + '.safetensors'), stem.with_name(stem.name + '.json')
+
+
+def stored_state_dict(model: nn.Module) -> dict[str, torch.Tensor]:
+    """The state dict a checkpoint holds: without a frozen pretrained BERT (it comes from its folder)."""
+    state = model.state_dict()
+    if not model.text.stores_bert_weights:
+        state = {k: v for k, v in state.items() if not k.startswith(TEXT_PREFIX)}
+    return state
+
+
+def save_checkpoint(model: nn.Module, path: str | os.PathLike, extra: dict[str, Any] | None = None) -> Path:
+    """Write weights and JSON sidecar; returns the weights path. ``extra`` must be JSON-serialisable."""
+    from safetensors.torch import save_file
+
+    weights_path, meta_path = checkpoint_paths(path)
+    weights_path.parent.mkdir(parents=True, exist_ok=True)
+    state = {k: v.detach().to('cpu').contiguous().clone() for k, v in stored_state_dict(model).items()}
+    config: GeoLanGConfig = model.config
+    text = model.text
+    meta = {
+        'format': FORMAT,
+        'format_version': FORMAT_VERSION,
+        'config': config.to_dict(),
+        'text_encoder': {
+            'stored_in_checkpoint': text.stores_bert_weights,
+            'expects': text_weights_identity(text.model_dir) if text.pretrained else {'random_init': True},
+        },
+        'num_tensors': len(state),
+        'num_parameters': sum(v.numel() for v in state.values()),
+        'extra': extra or {},
+    }
+    meta_text = json.dumps(meta, indent=2, sort_keys=True)  # fail before writing if extra is not JSON
+    save_file(state, str(weights_path), metadata={'format': FORMAT})
+    meta_path.write_text(meta_text + '\n')
+    return weights_path
+
+
+def read_checkpoint_meta(path: str | os.PathLike) -> dict[str, Any]:
+    _, meta_path = checkpoint_paths(path)
+    if not meta_path.is_file():
+        raise FileNotFoundError(
+            f'checkpoint sidecar {meta_path} not found (a checkpoint is name.safetensors + name.json)'
+        )
+    meta = json.loads(meta_path.read_text())
+    if meta.get('format') != FORMAT:
+        raise ValueError(f'{meta_path} is not a GeoLanG checkpoint (format {meta.get("format")!r})')
+    return meta
+
+
+def _check_text_weights(model: nn.Module, meta: dict[str, Any], where: Path) -> None:
+    expects = meta['text_encoder']['expects']
+    if meta['text_encoder']['stored_in_checkpoint'] or expects.get('random_init'):
+        return
+    have = text_weights_identity(model.text.model_dir)
+    if have['sha256'] != expects['sha256']:
+        raise ValueError(
+            f'{where} expects text-encoder weights {expects} but the installed ones are {have}; '
+            'install the matching package version or point text.model_dir at the expected weights'
+        )
+
+
+def load_checkpoint(
+    path: str | os.PathLike, map_location: str | torch.device = 'cpu', check_text_weights: bool = True
+) -> nn.Module:
+    """Rebuild the model from the JSON config, load the weights strictly; ``model.checkpoint_meta``
+    holds the sidecar's ``extra`` dict."""
+    from safetensors.torch import load_file
+
+    weights_path, meta_path = checkpoint_paths(path)
+    meta = read_checkpoint_meta(path)
+    if not weights_path.is_file():
+        raise FileNotFoundError(f'checkpoint weights {weights_path} not found')
+    model = build_model(GeoLanGConfig.from_dict(meta['config']))
+    if check_text_weights:
+        _check_text_weights(model, meta, meta_path)
+    state = load_file(str(weights_path), device='cpu')
+    expected = stored_state_dict(model)
+    missing = sorted(set(expected) - set(state))
+    unexpected = sorted(set(state) - set(expected))
+    if missing or unexpected:
+        raise KeyError(
+            f'checkpoint {weights_path} does not match its config: missing keys {missing[:20]}'
+            f'{" ..." if len(missing) > 20 else ""} ({len(missing)}), unexpected keys {unexpected[:20]}'
+            f'{" ..." if len(unexpected) > 20 else ""} ({len(unexpected)})'
+        )
+    wrong = [
+        f'{k}: {tuple(state[k].shape)} vs {tuple(v.shape)}'
+        for k, v in expected.items()
+        if state[k].shape != v.shape
+    ]
+    if wrong:
+        raise ValueError(f'checkpoint {weights_path} has tensors of the wrong shape: {wrong[:10]}')
+    model.load_state_dict(state, strict=False)  # text weights may be absent; checked above
+    model.checkpoint_meta = meta.get('extra', {})
+    return model.to(map_location)

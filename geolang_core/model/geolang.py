@@ -1,0 +1,126 @@
+"""The GeoLanG network: image encoder (+DGGM) -> ADCI -> text-fused neck -> decoder -> projector.
+
+Call ``model(rgb, depth, input_ids, attention_mask)``:
+
+* rgb (B, 3, S, S) float, CLIP-normalised; depth (B, 1, S, S) float metres, 0 = missing;
+* input_ids, attention_mask (B, L<=max_tokens) long, from ``model.tokenize(texts)``.
+
+Returns a dict of (B, 1, S/4, S/4) maps: ``mask``, ``quality``, ``width`` (logits) and ``sin``,
+``cos`` (raw); see ``loss.py`` for the decoding convention.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from torch import nn
+
+from .adci import ADCI
+from .config import GeoLanGConfig
+from .decoder import VisionLanguageDecoder
+from .dggm import DGGM, patch_depth
+from .encoder import RETAINED_STAGES, STAGE_STRIDES
+from .neck import FPNNeck
+from .projector import MultiTaskProjector
+from .resnet import ResNetEncoder
+from .text_encoder import TextEncoder
+from .vmamba import VMambaEncoder
+
+
+def build_encoder(config: GeoLanGConfig) -> nn.Module:
+    bb = config.backbone
+    if bb.kind == 'vmamba':
+        return VMambaEncoder(bb.dims, bb.depths, bb.d_state, bb.ssm_ratio, bb.mlp_ratio, bb.drop_path)
+    return ResNetEncoder(bb.dims, bb.depths)
+
+
+class GeoLanG(nn.Module):
+    def __init__(self, config: GeoLanGConfig) -> None:
+        super().__init__()
+        config.validate()
+        self.config = config
+        self.checkpoint_meta: dict[str, Any] = {}
+        head = config.head
+        self.encoder = build_encoder(config)
+        dims = self.encoder.out_dims
+        strides = [STAGE_STRIDES[i] for i in RETAINED_STAGES]
+        g = config.dggm
+        self.dggm = None
+        if g.enabled:
+            self.dggm = nn.ModuleList(
+                DGGM(
+                    dim,
+                    heads,
+                    stride in g.decomposed_strides,
+                    g.init_value,
+                    g.heads_range,
+                    g.lambda_depth,
+                    g.lambda_spatial,
+                )
+                for dim, heads, stride in zip(dims, g.heads, strides, strict=True)
+            )
+        depths = [config.backbone.depths[i] for i in RETAINED_STAGES]
+        block_dims = [d for d, n in zip(dims, depths, strict=True) for _ in range(n)]
+        block_strides = [s for s, n in zip(strides, depths, strict=True) for _ in range(n)]
+        a = config.adci
+        self.adci = ADCI(block_dims, block_strides, a.channels, a.groups, a.gate_hidden, enabled=a.enabled)
+        t = config.text
+        self.text = TextEncoder(
+            word_out=head.vis_dim,
+            state_out=head.word_dim,
+            max_tokens=config.max_tokens,
+            model_dir=t.model_dir,
+            tokenizer_dir=t.tokenizer_dir,
+            freeze=t.freeze,
+            random_init=t.random_init,
+        )
+        self.neck = FPNNeck(dims, head.fpn_out, head.word_dim, head.vis_dim, a.channels)
+        self.decoder = VisionLanguageDecoder(
+            head.vis_dim, head.decoder_layers, head.decoder_heads, head.decoder_ffn, head.dropout
+        )
+        self.projector = MultiTaskProjector(head.vis_dim, head.projector_dims, head.word_dim)
+
+    def tokenize(self, texts: list[str]) -> dict[str, Any]:
+        """dict(input_ids, attention_mask) LongTensors (B, max_tokens) and ``truncated`` list[bool]."""
+        return self.text.tokenize(texts)
+
+    def _check_inputs(self, rgb: torch.Tensor, depth: torch.Tensor) -> None:
+        size = self.config.input_size
+        if rgb.dim() != 4 or rgb.shape[1] != 3:
+            raise ValueError(f'rgb must be (B, 3, S, S); got {tuple(rgb.shape)}')
+        if rgb.shape[-1] % 32 or rgb.shape[-2] % 32:
+            raise ValueError(
+                f'rgb height and width must be multiples of 32 (model input {size}); got {tuple(rgb.shape)}'
+            )
+        if depth.shape != (rgb.shape[0], 1, *rgb.shape[-2:]):
+            raise ValueError(
+                f'depth must be (B, 1, H, W) matching rgb {tuple(rgb.shape)}; got {tuple(depth.shape)}'
+            )
+
+    def forward(
+        self, rgb: torch.Tensor, depth: torch.Tensor, input_ids: torch.Tensor, attention_mask: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
+        self._check_inputs(rgb, depth)
+        words, pad_mask, sentence = self.text(input_ids, attention_mask)
+        refine = None
+        if self.dggm is not None:
+            grids = {i: patch_depth(depth, STAGE_STRIDES[i]) for i in RETAINED_STAGES}
+
+            def refine(index: int, x: torch.Tensor) -> torch.Tensor:
+                return self.dggm[index - RETAINED_STAGES[0]](x, *grids[index])
+
+        features = self.encoder(rgb, refine)
+        visual = self.adci(features.blocks)  # C_v at stride 16
+        fused = self.neck(features.maps, visual, sentence)  # C_m
+        fused = self.decoder(fused, words, pad_mask)  # C_c
+        return self.projector(fused, sentence)
+
+    def parameter_groups(self) -> dict[str, list[nn.Parameter]]:
+        """Trainable parameters split as CROG does: 'backbone' (lr x 0.1 there) and 'head'."""
+        backbone_ids = {id(p) for p in self.encoder.parameters()}
+        groups: dict[str, list[nn.Parameter]] = {'backbone': [], 'head': []}
+        for p in self.parameters():
+            if p.requires_grad:
+                groups['backbone' if id(p) in backbone_ids else 'head'].append(p)
+        return groups

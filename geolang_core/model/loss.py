@@ -1,0 +1,90 @@
+"""Multi-task loss, and the decoding convention shared by training, evaluation and the predictor.
+
+Decoding a model output ``out`` (all maps (B, 1, S/4, S/4)):
+
+* mask probability = sigmoid(out['mask'])
+* grasp quality    = sigmoid(out['quality'])
+* width_norm       = sigmoid(out['width'])       (in [0, 1]; the data pipeline sets the scale)
+* angle            = 0.5 * atan2(out['sin'], out['cos'])   (sin 2θ, cos 2θ are raw, not squashed)
+
+The loss matches this: foreground-weighted BCE on the mask logits (weight 1 + fg_weight * mask,
+CROG uses 0.5) and smooth-L1 on sigmoid(quality), sin, cos and sigmoid(width). CROG applies its
+smooth-L1 to raw quality/width but decodes with a sigmoid; here training and decoding agree.
+Targets can come at any resolution: they are resized to the prediction grid (bilinear, antialiased
+when shrinking), so a soft mask target stays in [0, 1].
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from .projector import TASKS
+
+
+def decode_outputs(out: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """Model outputs -> mask/quality/width probabilities and angle in radians, same shapes."""
+    return {
+        'mask': torch.sigmoid(out['mask']),
+        'quality': torch.sigmoid(out['quality']),
+        'width': torch.sigmoid(out['width']),
+        'angle': 0.5 * torch.atan2(out['sin'], out['cos']),
+    }
+
+
+def resize_target(target: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
+    """(B, 1, H, W) float target resized bilinearly to ``size``."""
+    if target.shape[-2:] == tuple(size):
+        return target
+    shrink = target.shape[-2] > size[0] or target.shape[-1] > size[1]
+    return F.interpolate(target, size=size, mode='bilinear', align_corners=False, antialias=shrink)
+
+
+class GeoLanGLoss(nn.Module):
+    def __init__(
+        self,
+        mask_weight: float = 1.0,
+        quality_weight: float = 1.0,
+        sin_weight: float = 1.0,
+        cos_weight: float = 1.0,
+        width_weight: float = 1.0,
+        fg_weight: float = 0.5,
+    ) -> None:
+        super().__init__()
+        self.weights = {
+            'mask': mask_weight,
+            'quality': quality_weight,
+            'sin': sin_weight,
+            'cos': cos_weight,
+            'width': width_weight,
+        }
+        self.fg_weight = fg_weight
+
+    def forward(
+        self, outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """-> (weighted total, {task: unweighted loss}); targets float (B, 1, H, W) at any H, W."""
+        missing = [t for t in TASKS if t not in outputs or t not in targets]
+        if missing:
+            raise KeyError(f'loss needs outputs and targets for {list(TASKS)}; missing {missing}')
+        size = outputs['mask'].shape[-2:]
+        tgt = {}
+        for task in TASKS:
+            t = targets[task]
+            if t.dim() != 4 or t.shape[1] != 1 or t.shape[0] != outputs[task].shape[0]:
+                batch = outputs[task].shape[0]
+                raise ValueError(f'target {task!r} must be (B, 1, H, W) with B={batch}; got {tuple(t.shape)}')
+            tgt[task] = resize_target(t.to(outputs[task].dtype), size)
+        mask_t = tgt['mask'].clamp(0.0, 1.0)
+        parts = {
+            'mask': F.binary_cross_entropy_with_logits(
+                outputs['mask'], mask_t, weight=1.0 + self.fg_weight * mask_t
+            ),
+            'quality': F.smooth_l1_loss(torch.sigmoid(outputs['quality']), tgt['quality']),
+            'sin': F.smooth_l1_loss(outputs['sin'], tgt['sin']),
+            'cos': F.smooth_l1_loss(outputs['cos'], tgt['cos']),
+            'width': F.smooth_l1_loss(torch.sigmoid(outputs['width']), tgt['width']),
+        }
+        total = sum(self.weights[k] * v for k, v in parts.items())
+        return total, parts
