@@ -59,9 +59,18 @@ def run_node(
             code = 1
         # else: a signal shut the context down during start-up, and rclpy calls then fail; a normal stop
     finally:
+        _tear_down(executor, node)
+    return code
+
+
+def _tear_down(executor: MultiThreadedExecutor | None, node: Node | None) -> None:
+    """Shut the executor, node and context down; a second Ctrl-C while doing so must not escape."""
+    try:
         if executor is not None:
             executor.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()
+    except KeyboardInterrupt:
+        pass
+    finally:
         rclpy.try_shutdown()
-    return code
