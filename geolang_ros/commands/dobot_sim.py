@@ -86,6 +86,9 @@ def build_simulator(args: argparse.Namespace) -> ControllerSimulator:
 
 def run(args: argparse.Namespace) -> int:
     sim = build_simulator(args)
+    done = threading.Event()
+    # Before the ports open: a client may answer our banner and SIGTERM us at once.
+    signal.signal(signal.SIGTERM, lambda *_: done.set())
     try:
         sim.start()
     except OSError as err:
@@ -96,8 +99,6 @@ def run(args: argparse.Namespace) -> int:
         f'feedback {", ".join(str(p) for p in sim.ports.feedback)}',
         flush=True,
     )
-    done = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: done.set())
     try:
         done.wait()
     except KeyboardInterrupt:

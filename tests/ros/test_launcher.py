@@ -241,7 +241,7 @@ def test_cli_reports_bad_files(tmp_path, python_exe):
         timeout=30,
     )
     assert shown.returncode == 0, shown.stderr
-    assert re.search(r'^perception: \S+/perception_node --ros-args --params-file \S+$', shown.stdout, re.M)
+    assert re.search(r'^perception: \S+/perception_node --ros-args --params-file \S+( --params-file \S+)?$', shown.stdout, re.M)
 
 
 @pytest.mark.parametrize('name', sorted(p.name for p in (REPO / 'launch').glob('*.yaml')))
