@@ -10,6 +10,11 @@
 # pretrained VMamba weights can be fetched), so it trains at the full lr (backbone_lr_mult 1.0, not 0.1)
 # and the lr is 10x the paper's 10**-4.5; with a wall-clock budget instead of 50 epochs, the single
 # decay comes at 80% of the run.
+# Loss: with ~5% foreground and sparse grasp-quality targets, the CROG weights (BCE fg 0.5, all tasks 1)
+# left the mask near "all background" after 25 min here (val IoU 0.004 at step 900); stronger foreground
+# weighting, a soft-Dice term and a 5x quality weight learn much faster (overfit check: IoU 0.43 vs ~0
+# on 16 samples in 200 steps).
+loss: {fg_weight: 4.0, dice_weight: 1.0, quality_weight: 5.0}
 version: multiple
 preset: geolang-tiny
 epochs: 1000          # the time budget ends the run first
@@ -24,6 +29,6 @@ val_every: 300
 val_limit: 200
 workers: 1
 threads: 2
-time_budget_min: 60
+time_budget_min: 55
 log_every: 20
 device: cpu

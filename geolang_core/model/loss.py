@@ -50,6 +50,7 @@ class GeoLanGLoss(nn.Module):
         cos_weight: float = 1.0,
         width_weight: float = 1.0,
         fg_weight: float = 0.5,
+        dice_weight: float = 0.0,
     ) -> None:
         super().__init__()
         self.weights = {
@@ -60,6 +61,9 @@ class GeoLanGLoss(nn.Module):
             'width': width_weight,
         }
         self.fg_weight = fg_weight
+        # Optional soft-Dice term on the mask: with ~5% foreground and a randomly initialised backbone,
+        # BCE alone sits in the "all background" regime for a long time on a CPU budget.
+        self.dice_weight = dice_weight
 
     def forward(
         self, outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]
@@ -87,4 +91,15 @@ class GeoLanGLoss(nn.Module):
             'width': F.smooth_l1_loss(torch.sigmoid(outputs['width']), tgt['width']),
         }
         total = sum(self.weights[k] * v for k, v in parts.items())
+        if self.dice_weight > 0:
+            parts['dice'] = soft_dice_loss(outputs['mask'], mask_t)
+            total = total + self.dice_weight * parts['dice']
         return total, parts
+
+
+def soft_dice_loss(logits: torch.Tensor, target: torch.Tensor, eps: float = 1.0) -> torch.Tensor:
+    """1 - soft Dice per sample, averaged over the batch; logits and target (B, 1, H, W)."""
+    prob = torch.sigmoid(logits).flatten(1)
+    target = target.flatten(1)
+    inter = (prob * target).sum(1)
+    return (1.0 - (2.0 * inter + eps) / (prob.sum(1) + target.sum(1) + eps)).mean()

@@ -25,6 +25,8 @@ class TrainConfig:
     val_split: str = 'val'
     preset: str = 'geolang-tiny'
     model_overrides: dict[str, Any] = field(default_factory=dict)
+    # GeoLanGLoss keyword arguments (task weights, fg_weight, dice_weight); {} = the CROG-like defaults.
+    loss: dict[str, float] = field(default_factory=dict)
     out: str = 'runs/geolang'
     epochs: int = 50
     steps: int = 0  # > 0: stop after this many optimiser steps (whatever the epoch)

@@ -147,7 +147,7 @@ class Trainer:
         self.optimizer = build_optimizer(self.core, config.lr, config.backbone_lr_mult, config.weight_decay)
         from geolang_core.model import GeoLanGLoss
 
-        self.criterion = GeoLanGLoss()
+        self.criterion = GeoLanGLoss(**config.loss)
         self.scaler = torch.amp.GradScaler('cuda', enabled=config.amp and self.device.type == 'cuda')
         self.step, self.epoch, self.batch_in_epoch = 0, 0, 0
         self.history: dict[str, list[dict[str, Any]]] = {'train': [], 'val': []}

@@ -84,3 +84,17 @@ def test_bad_targets_are_named():
     targets['sin'] = torch.rand(2, 8, 8)
     with pytest.raises(ValueError, match="'sin'"):
         GeoLanGLoss()(out, targets)
+
+
+def test_optional_dice_term_is_hand_checkable_and_off_by_default():
+    out = {k: torch.zeros(1, 1, 2, 2) for k in TASKS}
+    out['mask'] = torch.tensor([[[[20.0, 20.0], [-20.0, -20.0]]]])  # prob ~1 on the top row, ~0 below
+    targets = {k: torch.zeros(1, 1, 2, 2) for k in TASKS}
+    targets['mask'] = torch.tensor([[[[1.0, 0.0], [0.0, 0.0]]]])
+    _, parts = GeoLanGLoss()(out, targets)
+    assert 'dice' not in parts
+    total_plain, _ = GeoLanGLoss(dice_weight=0.0)(out, targets)
+    total, parts = GeoLanGLoss(dice_weight=2.0)(out, targets)
+    # soft Dice with eps=1: 1 - (2*1 + 1) / (2 + 1 + 1) = 0.25
+    assert math.isclose(parts['dice'].item(), 0.25, rel_tol=1e-6)
+    assert math.isclose(total.item(), total_plain.item() + 2.0 * 0.25, rel_tol=1e-6)
