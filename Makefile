@@ -31,11 +31,11 @@ bench: setup
 bags: setup
 	$(VPY) -m geolang_ros.demo.make_bags --out bags/ --seed 7
 
-# Reproduce the shipped checkpoint from scratch (about 75 min on a 2-core CPU: 8 min data, 65 min training).
+# Reproduce the shipped checkpoint from scratch (about 65 min on a 2-core CPU: 8 min data, 55 min training).
 shipped-checkpoint: setup
 	$(VPY) -m geolang_core.cli synth --out data/synth_train --scenes 600 --seed 1000
 	$(VPY) -m geolang_core.cli train --config configs/train/shipped_tiny.yaml --data data/synth_train \
-	    --out runs/shipped-tiny --threads 1 --workers 1 --time-budget 65
+	    --out runs/shipped-tiny --threads 2 --workers 1
 	cp runs/shipped-tiny/best_j1.safetensors geolang_core/checkpoints/geolang-tiny-synth.safetensors
 	cp runs/shipped-tiny/best_j1.json geolang_core/checkpoints/geolang-tiny-synth.json
 
