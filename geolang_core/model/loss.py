@@ -51,6 +51,7 @@ class GeoLanGLoss(nn.Module):
         width_weight: float = 1.0,
         fg_weight: float = 0.5,
         dice_weight: float = 0.0,
+        quality_fg_weight: float = 0.0,
     ) -> None:
         super().__init__()
         self.weights = {
@@ -64,6 +65,9 @@ class GeoLanGLoss(nn.Module):
         # Optional soft-Dice term on the mask: with ~5% foreground and a randomly initialised backbone,
         # BCE alone sits in the "all background" regime for a long time on a CPU budget.
         self.dice_weight = dice_weight
+        # Optional per-pixel weight 1 + quality_fg_weight * target on the quality term: grasp regions
+        # cover ~1% of the map, so the plain mean barely pulls the quality peaks up.
+        self.quality_fg_weight = quality_fg_weight
 
     def forward(
         self, outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]
@@ -85,7 +89,9 @@ class GeoLanGLoss(nn.Module):
             'mask': F.binary_cross_entropy_with_logits(
                 outputs['mask'], mask_t, weight=1.0 + self.fg_weight * mask_t
             ),
-            'quality': F.smooth_l1_loss(torch.sigmoid(outputs['quality']), tgt['quality']),
+            'quality': _weighted_smooth_l1(
+                torch.sigmoid(outputs['quality']), tgt['quality'], 1.0 + self.quality_fg_weight * tgt['quality']
+            ),
             'sin': F.smooth_l1_loss(outputs['sin'], tgt['sin']),
             'cos': F.smooth_l1_loss(outputs['cos'], tgt['cos']),
             'width': F.smooth_l1_loss(torch.sigmoid(outputs['width']), tgt['width']),
@@ -95,6 +101,10 @@ class GeoLanGLoss(nn.Module):
             parts['dice'] = soft_dice_loss(outputs['mask'], mask_t)
             total = total + self.dice_weight * parts['dice']
         return total, parts
+
+
+def _weighted_smooth_l1(pred: torch.Tensor, target: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+    return (weight * F.smooth_l1_loss(pred, target, reduction='none')).mean()
 
 
 def soft_dice_loss(logits: torch.Tensor, target: torch.Tensor, eps: float = 1.0) -> torch.Tensor:
