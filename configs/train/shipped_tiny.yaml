@@ -14,9 +14,9 @@
 # left the mask near "all background" after 25 min here (val IoU 0.004 at step 900); stronger foreground
 # weighting, a soft-Dice term and a 5x quality weight learn much faster (overfit check: IoU 0.43 vs ~0
 # on 16 samples in 200 steps).
-# The quality map also needs its grasp regions weighted up (1 + 20 x target), or its peaks stay under
-# 0.15 and no grasp passes the 0.4 decoding threshold (J@1 = 0 at step 600 without it).
-loss: {fg_weight: 4.0, dice_weight: 1.0, quality_weight: 10.0, quality_fg_weight: 20.0}
+# The grasp maps also need their grasp regions weighted up (1 + 20 x quality target): without it the
+# quality peaks stay under 0.15 (no grasp passes the 0.4 threshold) and widths collapse to ~0 (J@1 = 0).
+loss: {fg_weight: 4.0, dice_weight: 1.0, quality_weight: 10.0, grasp_fg_weight: 20.0}
 version: multiple
 preset: geolang-tiny
 epochs: 1000          # the time budget ends the run first

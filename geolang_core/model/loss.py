@@ -51,7 +51,7 @@ class GeoLanGLoss(nn.Module):
         width_weight: float = 1.0,
         fg_weight: float = 0.5,
         dice_weight: float = 0.0,
-        quality_fg_weight: float = 0.0,
+        grasp_fg_weight: float = 0.0,
     ) -> None:
         super().__init__()
         self.weights = {
@@ -65,9 +65,10 @@ class GeoLanGLoss(nn.Module):
         # Optional soft-Dice term on the mask: with ~5% foreground and a randomly initialised backbone,
         # BCE alone sits in the "all background" regime for a long time on a CPU budget.
         self.dice_weight = dice_weight
-        # Optional per-pixel weight 1 + quality_fg_weight * target on the quality term: grasp regions
-        # cover ~1% of the map, so the plain mean barely pulls the quality peaks up.
-        self.quality_fg_weight = quality_fg_weight
+        # Optional per-pixel weight 1 + grasp_fg_weight * quality target on the four grasp maps: grasp
+        # regions cover ~1% of the map, so a plain mean barely pulls quality peaks up or teaches the
+        # width and angle where they are read out.
+        self.grasp_fg_weight = grasp_fg_weight
 
     def forward(
         self, outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]
@@ -85,16 +86,15 @@ class GeoLanGLoss(nn.Module):
                 raise ValueError(f'target {task!r} must be (B, 1, H, W) with B={batch}; got {tuple(t.shape)}')
             tgt[task] = resize_target(t.to(outputs[task].dtype), size)
         mask_t = tgt['mask'].clamp(0.0, 1.0)
+        grasp_w = 1.0 + self.grasp_fg_weight * tgt['quality'].clamp(0.0, 1.0)
         parts = {
             'mask': F.binary_cross_entropy_with_logits(
                 outputs['mask'], mask_t, weight=1.0 + self.fg_weight * mask_t
             ),
-            'quality': _weighted_smooth_l1(
-                torch.sigmoid(outputs['quality']), tgt['quality'], 1.0 + self.quality_fg_weight * tgt['quality']
-            ),
-            'sin': F.smooth_l1_loss(outputs['sin'], tgt['sin']),
-            'cos': F.smooth_l1_loss(outputs['cos'], tgt['cos']),
-            'width': F.smooth_l1_loss(torch.sigmoid(outputs['width']), tgt['width']),
+            'quality': _weighted_smooth_l1(torch.sigmoid(outputs['quality']), tgt['quality'], grasp_w),
+            'sin': _weighted_smooth_l1(outputs['sin'], tgt['sin'], grasp_w),
+            'cos': _weighted_smooth_l1(outputs['cos'], tgt['cos'], grasp_w),
+            'width': _weighted_smooth_l1(torch.sigmoid(outputs['width']), tgt['width'], grasp_w),
         }
         total = sum(self.weights[k] * v for k, v in parts.items())
         if self.dice_weight > 0:

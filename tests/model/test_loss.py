@@ -100,12 +100,15 @@ def test_optional_dice_term_is_hand_checkable_and_off_by_default():
     assert math.isclose(total.item(), total_plain.item() + 2.0 * 0.25, rel_tol=1e-6)
 
 
-def test_quality_foreground_weight_scales_the_error_on_grasp_pixels():
+def test_grasp_foreground_weight_scales_the_error_on_grasp_pixels():
     out = {k: torch.zeros(1, 1, 2, 2) for k in TASKS}  # sigmoid(0) = 0.5 everywhere
     targets = {k: torch.zeros(1, 1, 2, 2) for k in TASKS}
     targets['quality'] = torch.tensor([[[[1.0, 0.0], [0.0, 0.0]]]])
     _, plain = GeoLanGLoss()(out, targets)
-    _, weighted = GeoLanGLoss(quality_fg_weight=3.0)(out, targets)
+    _, weighted = GeoLanGLoss(grasp_fg_weight=3.0)(out, targets)
     # every pixel is 0.5 off: smooth-L1 0.125 each; weights (4, 1, 1, 1) -> mean 0.875 vs 0.5
     assert math.isclose(plain['quality'].item(), 0.125, rel_tol=1e-6)
     assert math.isclose(weighted['quality'].item(), 0.125 * 7 / 4, rel_tol=1e-6)
+    targets['width'] = torch.ones(1, 1, 2, 2)  # the same weights apply to width, sin and cos
+    _, weighted = GeoLanGLoss(grasp_fg_weight=3.0)(out, targets)
+    assert math.isclose(weighted['width'].item(), 0.125 * 7 / 4, rel_tol=1e-6)
