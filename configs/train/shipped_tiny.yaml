@@ -1,5 +1,5 @@
 # The shipped checkpoint geolang_core/checkpoints/geolang-tiny-synth: geolang-tiny on synthetic scenes,
-# one 2-core CPU, at most 60 min of training (+ a final validation and the writes).
+# one 2-core CPU, at most 95 min of training (+ a final validation and the writes).
 #
 #   geolang synth --out data/synth-train --scenes 600 --seed 1000 --workers 2
 #   geolang train --config configs/train/shipped_tiny.yaml --data data/synth-train --out runs/shipped-tiny
@@ -31,6 +31,6 @@ val_every: 300
 val_limit: 200
 workers: 1
 threads: 2
-time_budget_min: 55
+time_budget_min: 95
 log_every: 20
 device: cpu
