@@ -9,7 +9,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class CameraIntrinsics:
-    """Pinhole intrinsics of an image of ``width`` x ``height`` pixels (optical frame: x right, y down, z out).
+    """Pinhole intrinsics of a ``width`` x ``height`` image (optical frame: x right, y down, z out).
 
     ``distortion`` holds plumb_bob coefficients (k1, k2, t1, t2, k3) when known; back-projection
     here ignores it (the D405's colour distortion is small at the image centre).
@@ -38,9 +38,9 @@ class CameraIntrinsics:
         return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
     @classmethod
-    def from_K(
+    def from_K(  # noqa: N802 (K is the camera matrix's usual name)
         cls, K: np.ndarray, width: int, height: int, distortion: tuple[float, ...] = ()
-    ) -> CameraIntrinsics:  # noqa: N802
+    ) -> CameraIntrinsics:
         """Build from a 3x3 (or flat 9) camera matrix."""
         K = np.asarray(K, dtype=float).reshape(3, 3)
         return cls(
@@ -77,7 +77,7 @@ class CameraIntrinsics:
         )
 
     def backproject(self, u: float | np.ndarray, v: float | np.ndarray, z: float | np.ndarray) -> np.ndarray:
-        """Pixel (u, v) at depth z (metres along the optical axis) -> point(s) (..., 3) in the optical frame."""
+        """Pixel (u, v) at depth z (metres along the optical axis) -> point(s) (..., 3), optical frame."""
         u, v, z = np.broadcast_arrays(np.asarray(u, float), np.asarray(v, float), np.asarray(z, float))
         return np.stack([(u - self.cx) * z / self.fx, (v - self.cy) * z / self.fy, z], axis=-1)
 

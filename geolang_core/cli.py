@@ -17,6 +17,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     'synth': ('geolang_core.commands.synth', 'generate a synthetic OCID-VLG-format dataset'),
     'train': ('geolang_core.commands.train', 'train a GeoLanG model'),
     'eval': ('geolang_core.commands.evaluate', 'evaluate a checkpoint (IoU, Pr@50-90, J@1, J@N)'),
+    'ablate': ('geolang_core.commands.ablate', "the paper's Table 3 ablation at one budget per row"),
     'predict': ('geolang_core.commands.predict', 'run one query on an RGB + depth image pair'),
     'calibrate': ('geolang_core.commands.calibrate', 'solve or convert a hand-eye calibration'),
     'simtrial': ('geolang_core.commands.simtrial', 'simulated grasp trials in pybullet (Table 4)'),

@@ -63,7 +63,8 @@ def evaluate_model(
 ) -> dict[str, Any]:
     """Score ``model`` on ``dataset`` (an ``OCIDVLGDataset``). Returns ``{n, iou, pr50..pr90, j1, jn,
     by_type, by_clutter}`` with fractions in [0, 1]; ``by_clutter`` is present when the frames' meta
-    sidecars say ``clutter``. Writes ``overlays`` PNGs to ``overlay_dir``, evenly spread over the set."""
+    sidecars say their ``setting`` (isolated | cluttered), as the generator writes them. Writes
+    ``overlays`` PNGs to ``overlay_dir``, evenly spread over the set."""
     device = torch.device(device)
     if limit and limit < len(dataset):
         dataset = Subset(dataset, range(int(limit)))
@@ -144,9 +145,11 @@ def _meter(top_n: int, mask_threshold: float, crog_compat: bool) -> SegGraspMete
 
 
 def _clutter(meta: dict[str, Any] | None) -> str | None:
-    if not isinstance(meta, dict) or meta.get('clutter') is None:
+    # The generator's sidecar says ``setting`` (isolated | cluttered); ``clutter`` is accepted too.
+    if not isinstance(meta, dict):
         return None
-    return str(meta['clutter'])
+    value = meta.get('setting', meta.get('clutter'))
+    return None if value is None else str(value)
 
 
 def _without_types(summary: dict[str, Any]) -> dict[str, Any]:

@@ -33,7 +33,7 @@ def dataset_root(tmp_path_factory) -> Path:
         path = root / seq / 'meta' / f'{Path(im).stem}.json'
         path.parent.mkdir(parents=True, exist_ok=True)
         meta = json.loads(path.read_text()) if path.is_file() else {}
-        path.write_text(json.dumps({**meta, 'clutter': clutter}))
+        path.write_text(json.dumps({**meta, 'setting': clutter}))
     return root
 
 

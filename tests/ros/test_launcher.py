@@ -241,7 +241,8 @@ def test_cli_reports_bad_files(tmp_path, python_exe):
         timeout=30,
     )
     assert shown.returncode == 0, shown.stderr
-    assert re.search(r'^perception: \S+/perception_node --ros-args --params-file \S+( --params-file \S+)?$', shown.stdout, re.M)
+    command = r'^perception: \S+/perception_node --ros-args --params-file \S+( --params-file \S+)?$'
+    assert re.search(command, shown.stdout, re.M)
 
 
 @pytest.mark.parametrize('name', sorted(p.name for p in (REPO / 'launch').glob('*.yaml')))
