@@ -17,7 +17,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         '--sidecar',
         type=Path,
         default=DEFAULT_SIDECAR,
-        help='sidecar of the bag (default: bags/demo_cluttered.json)',
+        help='sidecar of the bag (default: bags/cluttered_pair.json)',
     )
     parser.add_argument('--query', help='query id (q2) or text from the sidecar (default: its default_query)')
     parser.add_argument('--checkpoint', default='', help='model checkpoint (default: the shipped one)')

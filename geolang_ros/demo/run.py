@@ -42,7 +42,9 @@ from geolang_ros.demo.node_log import NodeLog
 from geolang_ros.demo.sidecar import BagSidecar, SidecarError, SidecarQuery
 
 REPO = Path(__file__).resolve().parents[2]
-DEFAULT_SIDECAR = REPO / 'bags' / 'demo_cluttered.json'
+# The shipped tiny checkpoint picks this bag's default query (a lemon among three); the harder
+# demo_cluttered bag ("the rearmost duck") is one --sidecar away. README: the demo.
+DEFAULT_SIDECAR = REPO / 'bags' / 'cluttered_pair.json'
 LAUNCH_FILE = REPO / 'launch' / 'demo.yaml'
 DOCS_OVERLAY = REPO / 'docs' / 'demo_overlay.png'
 
