@@ -3,7 +3,8 @@
 * Across processes: ``perception_node`` (started with config/perception.yaml) and ``geolang query``
   in their own processes, the camera stand-in in this one; the result must come back through both.
 * With the shipped (trained) checkpoint: the mask overlaps the target (IoU >= 0.5) on easy, isolated
-  scenes and /geolang/grasp_base lands within 2 cm of a ground-truth grasp centre of the target.
+  scenes and /geolang/grasp_base lands within 2 cm of a ground-truth grasp of the target (measured
+  as the demo grades a pick: to the vertical segment from the annotated grasp centre to the top).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 import pytest
 
 from geolang_core.camera import CameraIntrinsics
+from geolang_ros.demo.grading import pick_error
 from geolang_ros.perception.result_building import matrix_from_pose
 
 REPO = Path(__file__).resolve().parents[2]
@@ -55,6 +57,12 @@ def _frame(root: Path, item: dict):
     target = next(o for o in meta['objects'] if o['mask_id'] == item['answer'])
     intrinsics = CameraIntrinsics.from_dict(meta['intrinsics'])
     return rgb, depth, ids == item['answer'], intrinsics, np.asarray(meta['T_world_cam']), target
+
+
+def _top_z(depth: np.ndarray, mask: np.ndarray, intrinsics: CameraIntrinsics, T_world_cam) -> float:
+    v, u = np.nonzero(mask & (depth > 0))
+    points = intrinsics.backproject(u, v, depth[v, u]) @ np.asarray(T_world_cam)[:3, :3].T
+    return float(np.percentile(points[:, 2] + T_world_cam[2, 3], 95))  # robust to depth noise
 
 
 def _eye_to_hand(tmp_path: Path, T_world_cam: np.ndarray) -> str:
@@ -145,7 +153,10 @@ def test_trained_checkpoint_finds_the_target_and_a_base_grasp_within_2cm(dataset
         if result.base_grasp_valid:
             p = result.base_grasp.pose.pose.position
             centres = np.array([g['centre'] for g in target['grasps_world']])
-            distance = float(np.min(np.linalg.norm(centres - [p.x, p.y, p.z], axis=1)))
+            # The demo's grader: a top-down grasp holds anywhere from fingertip height (the annotated
+            # centre) up to the target's top, here the top of its visible surface in the true depth.
+            error = pick_error([p.x, p.y, p.z], centres, _top_z(depth, target_mask, intrinsics, T_world_cam))
+            distance = error.distance_m
         else:
             assert not result.success, f'a successful result needs a valid base grasp: {result.message}'
         measured.append(f'{item["question"]!r}: IoU {iou:.2f}, grasp {distance * 100:.1f} cm')
