@@ -55,22 +55,18 @@ class FrameBuffer:
             return self._frame
 
     def wait_fresh(self, max_age_s: float, timeout_s: float) -> SyncedFrame | None:
-        """The newest frame at most ``max_age_s`` old, waiting up to ``timeout_s`` for one.
-
-        A fresh frame that came before any camera_info is held back until the camera_info arrives
-        (a query sent right after start-up often beats it). If none has come by the deadline, the
-        newest frame is returned without one, so the caller answers "no camera_info", not "no frame"."""
+        """The newest frame at most ``max_age_s`` old, waiting up to ``timeout_s`` for one."""
         deadline = time.monotonic() + max(0.0, timeout_s)
         with self._cond:
             while True:
                 now = time.monotonic()
                 frame = self._frame
-                fresh = frame is not None and frame.age_s(now) <= max_age_s
-                if fresh and frame.camera_info is None and self._camera_info is not None:
-                    frame = SyncedFrame(frame.color, frame.depth, self._camera_info, frame.received_monotonic)
-                if fresh and frame.camera_info is not None:
+                if frame is not None and frame.age_s(now) <= max_age_s:
+                    if frame.camera_info is None and self._camera_info is not None:
+                        frame = SyncedFrame(
+                            frame.color, frame.depth, self._camera_info, frame.received_monotonic
+                        )
                     return frame
                 if now >= deadline:
-                    # Images but never a camera_info: that is the problem to report, not staleness.
-                    return frame if frame is not None and self._camera_info is None else None
+                    return None
                 self._cond.wait(deadline - now)

@@ -31,7 +31,6 @@ def _frame(color=None, depth=None, info=True) -> SyncedFrame:
 
 def test_buffer_waits_for_a_fresh_frame():
     buffer = FrameBuffer()
-    buffer.set_camera_info('info')
     assert buffer.wait_fresh(max_age_s=1.0, timeout_s=0.05) is None
     threading.Timer(0.05, buffer.add_pair, args=('c', 'd')).start()
     frame = buffer.wait_fresh(max_age_s=1.0, timeout_s=2.0)
@@ -45,20 +44,6 @@ def test_buffer_attaches_camera_info_that_arrived_after_the_frame():
     buffer.add_pair('c', 'd')
     buffer.set_camera_info('info')
     assert buffer.wait_fresh(1.0, 0.0).camera_info == 'info'
-
-
-def test_buffer_holds_a_frame_back_until_the_first_camera_info():
-    buffer = FrameBuffer()
-    buffer.add_pair('c', 'd')  # a query right after start-up: images came first
-    threading.Timer(0.05, buffer.set_camera_info, args=('info',)).start()
-    started = time.monotonic()
-    frame = buffer.wait_fresh(max_age_s=5.0, timeout_s=2.0)
-    assert frame.camera_info == 'info' and time.monotonic() - started < 1.0
-    # None ever comes: at the deadline the frame is returned without one ("no camera_info").
-    late = FrameBuffer()
-    late.add_pair('c', 'd')
-    frame = late.wait_fresh(max_age_s=5.0, timeout_s=0.05)
-    assert frame is not None and frame.camera_info is None
 
 
 def test_tool_pose_nearest_in_time_within_the_gap():

@@ -92,6 +92,9 @@ def test_across_processes_with_geolang_query(dataset, graph, tiny_checkpoint, tm
         env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
     try:
+        # As a user would: query once the node reports OK (camera_info and fresh frames received);
+        # across processes the images can be discovered before the camera_info.
+        graph.wait_for(lambda: _diagnostics_ok(graph), 60, 'perception_node diagnostics OK')
         query = subprocess.run(
             [python_exe, '-m', 'geolang_core.cli', 'query', '--json', '--timeout', '90',
              '--query-id', 'xproc-1', item['question']],
@@ -119,6 +122,13 @@ def test_across_processes_with_geolang_query(dataset, graph, tiny_checkpoint, tm
     else:
         assert result.error_code != 0 and result.message
     assert node.returncode is not None and 'ready: colour /camera/camera/color/image_raw' in log
+
+
+def _diagnostics_ok(graph) -> bool:
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    statuses = [s for m in graph.messages('diagnostics') for s in m.status if 'perception' in s.name]
+    return any(s.level == DiagnosticStatus.OK for s in statuses)
 
 
 def _shipped_checkpoint_or_skip() -> None:
