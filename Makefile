@@ -31,9 +31,9 @@ bench: setup
 bags: setup
 	$(VPY) -m geolang_ros.demo.make_bags --out bags/ --seed 7
 
-# Reproduce the shipped checkpoint from scratch (about 65 min on a 2-core CPU: 8 min data, 55 min training).
+# Reproduce the shipped checkpoint from scratch (about 100 min on a 2-core CPU: 2 min data, 95 min training).
 shipped-checkpoint: setup
-	$(VPY) -m geolang_core.cli synth --out data/synth_train --scenes 600 --seed 1000
+	$(VPY) -m geolang_core.cli synth --out data/synth_train --scenes 600 --seed 1000 --workers 2
 	$(VPY) -m geolang_core.cli train --config configs/train/shipped_tiny.yaml --data data/synth_train \
 	    --out runs/shipped-tiny --threads 2 --workers 1
 	cp runs/shipped-tiny/best_j1.safetensors geolang_core/checkpoints/geolang-tiny-synth.safetensors
@@ -41,7 +41,7 @@ shipped-checkpoint: setup
 
 # Score the shipped checkpoint on a fresh synthetic set (a seed not used in training).
 eval-shipped: setup
-	$(VPY) -m geolang_core.cli synth --out data/synth_eval --scenes 150 --seed 777
+	$(VPY) -m geolang_core.cli synth --out data/synth_eval --scenes 150 --seed 777 --workers 2
 	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version multiple --split test
 	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version novel-instances --split test
 

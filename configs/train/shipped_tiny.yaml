@@ -1,8 +1,8 @@
 # The shipped checkpoint geolang_core/checkpoints/geolang-tiny-synth: geolang-tiny on synthetic scenes,
 # one 2-core CPU, at most 95 min of training (+ a final validation and the writes).
 #
-#   geolang synth --out data/synth-train --scenes 600 --seed 1000 --workers 2
-#   geolang train --config configs/train/shipped_tiny.yaml --data data/synth-train --out runs/shipped-tiny
+#   geolang synth --out data/synth_train --scenes 600 --seed 1000 --workers 2
+#   geolang train --config configs/train/shipped_tiny.yaml --data data/synth_train --out runs/shipped-tiny
 #   cp runs/shipped-tiny/best_j1.safetensors geolang_core/checkpoints/geolang-tiny-synth.safetensors
 #   cp runs/shipped-tiny/best_j1.json        geolang_core/checkpoints/geolang-tiny-synth.json
 #

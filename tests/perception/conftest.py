@@ -34,3 +34,12 @@ def graph():
     finally:
         g.close()
         context.try_shutdown()
+
+
+@pytest.fixture(autouse=True)
+def _stop_the_perception_node_after_each_test(request):
+    """The graph outlives its tests (session scope): a perception node left running would answer the
+    /grasp_query of later test modules on this session's ROS domain."""
+    yield
+    if 'graph' in request.fixturenames:
+        request.getfixturevalue('graph').stop_node()
