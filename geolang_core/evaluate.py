@@ -145,11 +145,10 @@ def _meter(top_n: int, mask_threshold: float, crog_compat: bool) -> SegGraspMete
 
 
 def _clutter(meta: dict[str, Any] | None) -> str | None:
-    # The generator's sidecar says ``setting`` (isolated | cluttered); ``clutter`` is accepted too.
-    if not isinstance(meta, dict):
+    # The generator's sidecar says ``setting`` (isolated | cluttered); real OCID-VLG frames have none.
+    if not isinstance(meta, dict) or meta.get('setting') is None:
         return None
-    value = meta.get('setting', meta.get('clutter'))
-    return None if value is None else str(value)
+    return str(meta['setting'])
 
 
 def _without_types(summary: dict[str, Any]) -> dict[str, Any]:

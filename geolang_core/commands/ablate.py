@@ -102,8 +102,7 @@ def _run_row(row: str, args: argparse.Namespace, out: Path, threads: int) -> dic
         result['error'] = f'training exited {code}; see {log}'
         print(f'  {title}: {result["error"]}', flush=True)
         return result
-    history = _read_json(run_dir / 'history.json')
-    result['steps'] = _last_step(history)
+    result['steps'] = _last_step(run_dir / 'history.json')
     evaluate = [sys.executable, '-m', 'geolang_core.cli', 'eval', '--data', args.eval_data,
                 '--version', args.version, '--split', args.split, '--checkpoint', str(checkpoint),
                 '--json', '--quiet']  # fmt: skip
@@ -143,15 +142,10 @@ def _pct(value: float | None) -> str:
     return '-' if value is None else f'{100 * value:.1f}'
 
 
-def _read_json(path: Path) -> Any:
+def _last_step(history_path: Path) -> int | None:
+    # The trainer's history.json: {'train': [{'step': ...}, ...], 'val': [...]}.
     try:
-        return json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError):
+        records = json.loads(history_path.read_text())['train']
+    except (OSError, json.JSONDecodeError, KeyError):
         return None
-
-
-def _last_step(history: Any) -> int | None:
-    # history.json: a list of logged records, or a dict holding one under 'train'.
-    records = history.get('train', []) if isinstance(history, dict) else history or []
-    steps = [r.get('step') for r in records if isinstance(r, dict) and r.get('step') is not None]
-    return int(max(steps)) if steps else None
+    return int(records[-1]['step']) if records else None

@@ -10,14 +10,14 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from geolang_ros.demo.run import DEFAULT_SIDECAR, DOCS_OVERLAY, DemoOptions
+    from geolang_ros.demo.run import DEFAULT_SIDECAR, DOCS_OVERLAY, REPO, DemoOptions
 
     defaults = DemoOptions()
     parser.add_argument(
         '--sidecar',
         type=Path,
         default=DEFAULT_SIDECAR,
-        help='sidecar of the bag (default: bags/cluttered_pair.json)',
+        help=f'sidecar of the bag (default: {DEFAULT_SIDECAR.relative_to(REPO)})',
     )
     parser.add_argument('--query', help='query id (q2) or text from the sidecar (default: its default_query)')
     parser.add_argument('--checkpoint', default='', help='model checkpoint (default: the shipped one)')
