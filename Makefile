@@ -31,10 +31,10 @@ bench: setup
 bags: setup
 	$(VPY) -m geolang_ros.demo.make_bags --out bags/ --seed 7
 
-# Reproduce the shipped checkpoint from scratch (about 100 min on a 2-core CPU: 2 min data, 95 min training).
+# Reproduce the shipped checkpoint from scratch (about 105 min on a 2-core CPU: 8 min data, 95 min training).
 shipped-checkpoint: setup
-	$(VPY) -m geolang_core.cli synth --out data/synth_train --scenes 600 --seed 1000 --workers 2
-	$(VPY) -m geolang_core.cli train --config configs/train/shipped_tiny.yaml --data data/synth_train \
+	$(VPY) -m geolang_core.cli synth --out data/synth_train2k --scenes 2000 --seed 1000 --workers 2
+	$(VPY) -m geolang_core.cli train --config configs/train/shipped_tiny.yaml --data data/synth_train2k \
 	    --out runs/shipped-tiny --threads 2 --workers 1
 	cp runs/shipped-tiny/best_j1.safetensors geolang_core/checkpoints/geolang-tiny-synth.safetensors
 	cp runs/shipped-tiny/best_j1.json geolang_core/checkpoints/geolang-tiny-synth.json

@@ -18,12 +18,20 @@
     checkpoint: ''
     # cpu or cuda[:N]
     device: 'cpu'
+    # run the model in a child process, so image callbacks never wait for the GIL (30 Hz, no frame loss)
+    inference_process: true
+    # torch threads for inference (0 = one per core)
+    inference_threads: 0
     # target-mask probability threshold
     mask_threshold: 0.35
     # minimum grasp quality of a candidate (a quality-map peak)
     quality_threshold: 0.4
     # number of ranked grasp candidates
     top_n: 5
+    # widen each grasp to clear the predicted target along its closing line, centred on it
+    fit_grasp_opening: true
+    # the gripper's largest opening (m): a fitted grasp wider than this turns to the object's short side
+    gripper_max_opening: 0.085
     # frame of the outputs when the colour header has no frame_id
     camera_frame: 'camera_color_optical_frame'
     # robot base frame of /geolang/grasp_base

@@ -273,3 +273,78 @@ def _as_numpy(x: np.ndarray | torch.Tensor) -> np.ndarray:
     if x.ndim == 3 and x.shape[0] == 1:
         x = x[0]
     return x
+
+
+def fit_opening_to_mask(
+    rect: GraspRect,
+    mask: np.ndarray,
+    margin: float = 0.25,
+    min_margin_px: float = 6.0,
+    max_opening_px: float | None = None,
+) -> GraspRect:
+    """Widen (never narrow) a rectangle so its jaws clear the target, and centre it on the target.
+
+    A parallel-jaw grasp only closes on an object if it opens wider than the object along the
+    closing line. The predicted width map is the least reliable of the grasp maps (a 3.5M-parameter
+    model under-opens on shapes it has not seen), while the target mask is at hand: take the run of
+    mask pixels on the closing line through the centre (or nearest to it, within the rectangle),
+    and make the opening at least that chord plus ``margin`` of it (and ``min_margin_px`` a side),
+    centred on the chord. If that is wider than ``max_opening_px`` (the gripper), the perpendicular
+    closing line is tried (a box grasped across its short side) and used if it fits; if neither fits
+    with the margin, the gripper opens fully on the narrower side that the object itself fits;
+    otherwise the widened rectangle is returned and the caller's gripper check refuses it. A
+    rectangle with no mask on its closing line is returned unchanged.
+    """
+    mask = np.asarray(mask, bool)
+    if mask.ndim != 2:
+        raise ValueError(f'mask must be H x W; got shape {mask.shape}')
+    along = _fit_along(rect, mask, rect.angle_rad, rect.w / 2.0, margin, min_margin_px)
+    if along is None:
+        return rect
+    if max_opening_px is None or along[0].w <= max_opening_px:
+        return along[0]
+    across = _fit_along(
+        rect, mask, float(wrap_angle(rect.angle_rad + math.pi / 2)), rect.h / 2.0, margin, min_margin_px
+    )
+    if across is not None and across[0].w <= max_opening_px:
+        return replace(across[0], h=rect.h)
+    # No side fits with the margin: open fully on the narrower side, if the object itself fits.
+    fits = [fit for fit in (along, across) if fit is not None and fit[1] < max_opening_px]
+    if fits:
+        fitted, _chord = min(fits, key=lambda fit: fit[1])
+        return replace(fitted, w=float(max_opening_px), h=rect.h)
+    return along[0]
+
+
+def _fit_along(
+    rect: GraspRect, mask: np.ndarray, angle: float, reach_px: float, margin: float, min_margin_px: float
+) -> tuple[GraspRect, float] | None:
+    """``rect`` turned to ``angle``, widened over and centred on the mask chord through its centre,
+    and the chord's length (px); None without mask on that line within ``reach_px``."""
+    height, width = mask.shape
+    direction = np.array([math.cos(angle), -math.sin(angle)])  # image v points down
+    reach = int(math.hypot(height, width))
+    steps = np.arange(-reach, reach + 1, dtype=np.float64)
+    points = np.array([rect.cx, rect.cy]) + steps[:, None] * direction
+    cols, rows = np.rint(points[:, 0]).astype(int), np.rint(points[:, 1]).astype(int)
+    inside = (cols >= 0) & (cols < width) & (rows >= 0) & (rows < height)
+    on_mask = np.zeros(len(steps), bool)
+    on_mask[inside] = mask[rows[inside], cols[inside]]
+    if not on_mask.any():
+        return None
+    centre = reach  # index of step 0
+    hits = np.flatnonzero(on_mask)
+    nearest = int(hits[np.argmin(np.abs(hits - centre))])
+    if abs(nearest - centre) > max(reach_px, 1.0):
+        return None  # the mask lies beyond the jaws: not this grasp's object
+    start = end = nearest
+    while start > 0 and on_mask[start - 1]:
+        start -= 1
+    while end < len(steps) - 1 and on_mask[end + 1]:
+        end += 1
+    chord = float(end - start + 1)
+    offset = (start + end) / 2.0 - centre
+    base = rect.w if angle == rect.angle_rad else 0.0
+    opening = max(base, chord * (1.0 + margin), chord + 2.0 * min_margin_px)
+    cx, cy = np.array([rect.cx, rect.cy]) + offset * direction
+    return replace(rect, cx=float(cx), cy=float(cy), w=float(opening), angle_rad=float(angle)), chord

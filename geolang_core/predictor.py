@@ -41,7 +41,7 @@ from geolang_core.data.letterbox import (
     warp_depth,
     warp_rgb,
 )
-from geolang_core.grasp import GraspRect, decode_grasps
+from geolang_core.grasp import GraspRect, decode_grasps, fit_opening_to_mask
 from geolang_core.transforms import make_transform, rotation_about_z
 
 CHECKPOINT_DIR = Path(__file__).resolve().parent / 'checkpoints'
@@ -370,6 +370,10 @@ class GeoLanGPredictor:
       top_n: how many grasps to return.
       grasps_in_mask: only look for grasp peaks on the predicted target.
       depth_radius: half-size of the depth window at each grasp centre, original pixels.
+      fit_opening: widen each grasp to clear the predicted target along its closing line and centre
+        it there (``geolang_core.grasp.fit_opening_to_mask``); False = the width map as decoded.
+      max_opening_m: the gripper's largest opening; a fitted grasp wider than this is turned to the
+        perpendicular closing line when that one fits (None: no limit).
       model: an already built model (tests, training); overrides ``checkpoint``.
     """
 
@@ -384,6 +388,8 @@ class GeoLanGPredictor:
         top_n: int = 5,
         grasps_in_mask: bool = True,
         depth_radius: int = 3,
+        fit_opening: bool = True,
+        max_opening_m: float | None = 0.085,
         model: torch.nn.Module | None = None,
     ) -> None:
         if top_n < 1:
@@ -400,7 +406,22 @@ class GeoLanGPredictor:
         self.mask_threshold, self.grasp_threshold = float(mask_threshold), float(grasp_threshold)
         self.min_distance, self.top_n = int(min_distance), int(top_n)
         self.grasps_in_mask, self.depth_radius = bool(grasps_in_mask), int(depth_radius)
+        self.fit_opening = bool(fit_opening)
+        if max_opening_m is not None and not max_opening_m > 0:
+            raise ValueError(f'max_opening_m must be > 0 or None, got {max_opening_m}')
+        self.max_opening_m = None if max_opening_m is None else float(max_opening_m)
         self._lock = threading.Lock()
+
+    def _fit_opening(
+        self, rect: GraspRect, mask: np.ndarray, depth_m: np.ndarray, intrinsics: CameraIntrinsics
+    ) -> GraspRect:
+        limit_px = None
+        if self.max_opening_m is not None:
+            z = robust_depth(depth_m, rect.cx, rect.cy, mask, self.depth_radius)
+            if np.isfinite(z) and z > 0:
+                # 2% short of the stroke: the fitted centre's depth may differ a little from this one
+                limit_px = 0.98 * self.max_opening_m * min(intrinsics.fx, intrinsics.fy) / z
+        return fit_opening_to_mask(rect, mask, max_opening_px=limit_px)
 
     def warmup(self, size: tuple[int, int] = (480, 640)) -> float:
         """Run one dummy query (first-call allocations, lazy imports); returns its wall time in ms."""
@@ -471,6 +492,8 @@ class GeoLanGPredictor:
                 grasps_in_mask=self.grasps_in_mask,
             )
             mask = prob > self.mask_threshold
+            if self.fit_opening:
+                rects = [self._fit_opening(r, mask, depth_m, intrinsics) for r in rects]
             grasps = [grasp_from_rect(r, depth_m, intrinsics, mask, self.depth_radius) for r in rects]
             grasps.sort(key=lambda g: not g.valid)  # stable: quality order within valid / invalid
             t4 = time.perf_counter()

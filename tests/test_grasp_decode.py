@@ -15,6 +15,7 @@ from geolang_core.grasp import (
     decode_from_outputs,
     decode_grasps,
     find_peaks,
+    fit_opening_to_mask,
     rect_corners,
     rects_from_corners,
     wrap_angle,
@@ -146,3 +147,42 @@ def test_targets_decode_back_to_the_ground_truth_grasp():
     assert g.w == pytest.approx(70.0, abs=3.0)  # the smoothed width keeps its level at the peak
     assert rect_iou(g, gt[0]) > 0.8
     assert j_at_1([g], gt)
+
+
+def test_opening_is_widened_to_clear_the_mask_and_centred_on_it():
+    mask = np.zeros((100, 200), bool)
+    mask[40:60, 50:90] = True  # a 40 px wide object (columns 50..89)
+    # Horizontal closing line, 20 px opening, centred off the object's middle.
+    narrow = GraspRect(60.0, 50.0, 20.0, 10.0, 0.0, 0.9)
+    fitted = fit_opening_to_mask(narrow, mask)
+    assert fitted.w == pytest.approx(max(40 * 1.25, 40 + 12))  # chord 40 px + 25 % margin
+    assert (fitted.cx, fitted.cy) == pytest.approx((69.5, 50.0))
+    assert (fitted.h, fitted.angle_rad, fitted.quality) == (10.0, 0.0, 0.9)
+    # Vertical closing line (angle 90 deg: up on screen): the chord is the 20 px height.
+    up = fit_opening_to_mask(GraspRect(70.0, 45.0, 10.0, 10.0, np.pi / 2), mask)
+    assert up.w == pytest.approx(32.0) and up.cy == pytest.approx(49.5) and up.cx == pytest.approx(70.0)
+    # Never narrower than predicted; unchanged without mask on its line, or when the mask lies
+    # beyond the jaws (another object).
+    wide = GraspRect(70.0, 50.0, 120.0, 10.0, 0.0)
+    assert fit_opening_to_mask(wide, mask).w == 120.0
+    off = GraspRect(150.0, 90.0, 20.0, 10.0, 0.0)
+    assert fit_opening_to_mask(off, mask) == off
+    far = GraspRect(150.0, 50.0, 20.0, 10.0, 0.0)
+    assert fit_opening_to_mask(far, mask) == far
+    with pytest.raises(ValueError, match='H x W'):
+        fit_opening_to_mask(narrow, np.zeros((2, 3, 4), bool))
+
+
+def test_an_opening_too_wide_for_the_gripper_turns_to_the_short_side():
+    mask = np.zeros((100, 200), bool)
+    mask[40:60, 20:180] = True  # 160 x 20 px bar
+    along = GraspRect(100.0, 50.0, 30.0, 10.0, 0.0)  # closing along the long side
+    assert fit_opening_to_mask(along, mask).w == pytest.approx(200.0)  # no limit: widened
+    turned = fit_opening_to_mask(along, mask, max_opening_px=80.0)
+    assert turned.angle_rad == pytest.approx(np.pi / 2) and turned.w == pytest.approx(32.0)
+    assert (turned.cx, turned.cy, turned.h) == pytest.approx((100.0, 49.5, 10.0))
+    # The margin fits on neither side, the object does on its short side: open fully there.
+    full = fit_opening_to_mask(along, mask, max_opening_px=25.0)
+    assert full.angle_rad == pytest.approx(np.pi / 2) and full.w == pytest.approx(25.0)
+    # The object fits on no side: the widened rectangle comes back, for the gripper check to refuse.
+    assert fit_opening_to_mask(along, mask, max_opening_px=15.0).w == pytest.approx(200.0)

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import signal
 import threading
 import time
 from pathlib import Path
@@ -146,7 +148,7 @@ def _frame(h: int = 480, w: int = 640, depth_m: float = 0.5):
 
 
 def test_prediction_shapes_grasps_and_timings():
-    predictor = GeoLanGPredictor(model=BlobModel(angle=0.4))
+    predictor = GeoLanGPredictor(model=BlobModel(angle=0.4), fit_opening=False)  # the decoded width
     rgb, depth = _frame()
     p = predictor.predict(rgb, depth, K, 'the red mug')
     assert p.success and p.error_code == ErrorCode.ERROR_NONE
@@ -166,6 +168,13 @@ def test_prediction_shapes_grasps_and_timings():
     data = json.loads(json.dumps(p.to_dict()))
     assert {'success', 'message', 'mask_area_px', 'mask_score', 'grasps', 'timings_ms'} <= set(data)
     assert set(data['grasps'][0]['rect']) == {'cx', 'cy', 'w', 'h', 'angle_deg'}
+
+    # By default the opening is widened to clear the predicted target along the closing line.
+    fitted = GeoLanGPredictor(model=BlobModel(angle=0.4)).predict(rgb, depth, K, 'the red mug').best
+    assert fitted.rect.angle_rad == pytest.approx(0.4, abs=1e-4) and fitted.rect.w > 30.0
+    assert fitted.width_m > best.width_m
+    with pytest.raises(ValueError, match='max_opening_m'):
+        GeoLanGPredictor(model=BlobModel(), max_opening_m=0.0)
 
 
 def test_any_image_size_and_uint16_depth():
@@ -300,3 +309,37 @@ def test_predict_cli_json_last_line(tiny_checkpoint, tmp_path, capsys):
         assert {'position_m', 'yaw_rad', 'width_m', 'quality', 'rect'} <= set(g) and len(g['position_m']) == 3
     assert cv2.imread(str(tmp_path / 'overlay.png')).shape == (480, 640, 3)
     assert main(['predict', '--rgb', str(tmp_path / 'none.png'), '--depth', 'x.png', '--query', 'a']) == 2
+
+
+# --- the predictor in a child process (the perception node's default) ------------------------------
+
+
+def test_child_process_predictor_gives_the_in_process_answer(tiny_checkpoint):
+    from geolang_core.predictor_process import PredictorProcess
+
+    rgb, depth = _frame()
+    local = GeoLanGPredictor(tiny_checkpoint, top_n=3).predict(rgb, depth, K, 'the blue bowl')
+    with PredictorProcess(tiny_checkpoint, threads=1, top_n=3) as remote:
+        assert remote.pid and remote.pid != os.getpid() and remote.input_size == 64
+        assert remote.warmup() > 0
+        p = remote.predict(rgb, depth, K, 'the blue bowl')
+        assert np.array_equal(p.mask, local.mask) and p.error_code == local.error_code
+        assert [g.to_dict() for g in p.grasps] == [g.to_dict() for g in local.grasps]
+        # Input errors come back as the predictor's own ValueError; the child keeps serving.
+        with pytest.raises(ValueError, match='rgb'):
+            remote.predict(rgb[..., 0], depth, K, 'the mug')
+        assert remote.predict(rgb, depth, K, '   ').error_code == ErrorCode.ERROR_EMPTY_QUERY
+        # A child that died (killed for memory, say) is replaced on the next call.
+        os.kill(remote.pid, signal.SIGKILL)
+        time.sleep(0.5)
+        again = remote.predict(rgb, depth, K, 'the blue bowl')
+        assert np.array_equal(again.mask, local.mask) and remote.restarts == 1
+    assert remote.pid is None  # closed
+    remote.close()  # idempotent
+
+
+def test_child_process_predictor_names_a_missing_checkpoint(tmp_path):
+    from geolang_core.predictor_process import PredictorProcess
+
+    with pytest.raises(FileNotFoundError, match=r'nothing\.safetensors'):
+        PredictorProcess(tmp_path / 'nothing.safetensors')

@@ -96,6 +96,17 @@ def test_time_budget_stops_early_and_still_saves(dataset_root, tmp_path):
     assert (out / 'last.safetensors').is_file() and (out / 'train_state.pt').is_file()
 
 
+def test_image_groups_with_bf16_train_and_count_image_batches(dataset_root, tmp_path):
+    out = tmp_path / 'groups'
+    config = load_config(SMOKE, data=str(dataset_root), out=str(out), images_per_batch=1, bf16=True)
+    summary = train(config)
+    assert summary['steps'] == 2 and summary['stopped'] == 'done'
+    history = json.loads((out / 'history.json').read_text())
+    assert all(r['loss'] > 0 for r in history['train'])
+    with pytest.raises(ValueError, match='image groups cannot fill'):
+        train(load_config(SMOKE, data=str(dataset_root), out=str(tmp_path / 'x'), images_per_batch=50))
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(('127.0.0.1', 0))

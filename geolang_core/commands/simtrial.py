@@ -50,9 +50,11 @@ def run(args: argparse.Namespace) -> int:
     predict, checkpoint = None, None
     if not args.gt_grasps:
         from geolang_core.predictor import GeoLanGPredictor
+        from geolang_core.sim.params import GRIPPER
 
         try:
-            predictor = GeoLanGPredictor(args.checkpoint, args.device)
+            # The simulated gripper's stroke, so a fitted grasp wider than it turns to the short side.
+            predictor = GeoLanGPredictor(args.checkpoint, args.device, max_opening_m=GRIPPER.max_opening)
         except (FileNotFoundError, ValueError) as err:
             print(f'geolang simtrial: {err}', file=sys.stderr)
             return 2

@@ -205,32 +205,75 @@ class OCIDVLGDataset(Dataset):
     def __getitem__(self, index: int) -> dict[str, Any]:
         item = self.items[index]
         rgb, depth, ids = load_rgbd(self.root, item['image_filename'])
-        hw = rgb.shape[:2]
-        target_mask = ids == int(item['answer'])
-        grasps = self._grasps(item, index)
-        maps = grasp_target_maps(grasps, hw, width_factor=self.width_factor, sigma=self.sigma)
+        view = self._view(rgb, depth)
+        return self._sample(index, ids, view)
 
+    def load_group(self, indices: list[int]) -> dict[str, Any]:
+        """Expressions of ONE image, loaded and augmented once: a training group (see ``ImageGroups``).
+
+        Returns rgb (3,S,S) and depth (1,S,S) of the image, and per expression (K of them): mask
+        (K,1,S,S), targets {quality, sin, cos, width} (K,1,S,S) and sentence (list of K str).
+        """
+        if not indices:
+            raise ValueError('load_group needs at least one expression index')
+        filenames = {self.items[i]['image_filename'] for i in indices}
+        if len(filenames) != 1:
+            raise ValueError(f'load_group: expressions {indices} refer to {len(filenames)} images, not one')
+        rgb, depth, ids = load_rgbd(self.root, filenames.pop())
+        view = self._view(rgb, depth)
+        samples = [self._sample(i, ids, view, full=False) for i in indices]
+        return {
+            'rgb': view['rgb'],
+            'depth': view['depth'],
+            'mask': torch.stack([s['mask'] for s in samples]),
+            'targets': {k: torch.stack([s['targets'][k] for s in samples]) for k in samples[0]['targets']},
+            'sentence': [s['sentence'] for s in samples],
+        }
+
+    def _view(self, rgb: np.ndarray, depth: np.ndarray) -> dict[str, Any]:
+        """The letterboxed (and, when training, jittered) model input of one image, and its affine."""
+        hw = rgb.shape[:2]
         S = self.input_size
         A, _ = letterbox_affine(hw, S)
+        rng = None
         if self.augment:
             rng = np.random.default_rng(int(torch.randint(0, 2**31 - 1, ()).item()))
             A = jittered_affine(A, S, float(rng.uniform(0.9, 1.1)), tuple(rng.uniform(-0.04, 0.04, 2) * S))
-            rgb = _jitter_photometric(rgb, rng)
-        A_inv = invert_affine(A)
-
-        rgb_s = warp_rgb(rgb, A, S).astype(np.float32) / 255.0
+        rgb_s = warp_rgb(rgb, A, S)
+        if rng is not None:
+            # After the warp (S² pixels, not H·W); the mean comes from the original image, not the padding.
+            rgb_s = _jitter_photometric(rgb_s, rng, mean=rgb[::4, ::4].reshape(-1, 3).mean(axis=0))
+        rgb_s = rgb_s.astype(np.float32) / 255.0
         rgb_s = (rgb_s - np.asarray(CLIP_MEAN, np.float32)) / np.asarray(CLIP_STD, np.float32)
-        targets = letterbox_targets(maps, A, S)
-        x, y, bw, bh = (float(v) for v in item['box'])
         return {
             'rgb': torch.from_numpy(np.ascontiguousarray(rgb_s.transpose(2, 0, 1))),
             'depth': torch.from_numpy(warp_depth(depth, A, S))[None],
+            'affine': A,
+            'hw': hw,
+        }
+
+    def _sample(self, index: int, ids: np.ndarray, view: dict[str, Any], full: bool = True) -> dict[str, Any]:
+        item = self.items[index]
+        hw, A, S = view['hw'], view['affine'], self.input_size
+        target_mask = ids == int(item['answer'])
+        grasps = self._grasps(item, index)
+        maps = grasp_target_maps(grasps, hw, width_factor=self.width_factor, sigma=self.sigma)
+        targets = letterbox_targets(maps, A, S)
+        sample = {
             'mask': torch.from_numpy(warp_mask(target_mask.astype(np.float32), A, S)).clamp_(0, 1)[None],
             'targets': {k: torch.from_numpy(v)[None] for k, v in targets.items()},
-            'grasps': torch.from_numpy(grasps.astype(np.float32)),
             'sentence': str(item['question']),
+        }
+        if not full:
+            return sample
+        x, y, bw, bh = (float(v) for v in item['box'])
+        return {
+            'rgb': view['rgb'],
+            'depth': view['depth'],
+            **sample,
+            'grasps': torch.from_numpy(grasps.astype(np.float32)),
             'expr_type': self.expr_types[index],
-            'inverse': torch.from_numpy(A_inv.astype(np.float32)),
+            'inverse': torch.from_numpy(invert_affine(A).astype(np.float32)),
             'affine': torch.from_numpy(A.astype(np.float32)),
             'orig_size': (int(hw[0]), int(hw[1])),
             'orig_mask': torch.from_numpy(target_mask),
@@ -264,9 +307,12 @@ class OCIDVLGDataset(Dataset):
             raise ValueError(f'meta sidecar {path} is not valid JSON: {exc}') from exc
 
 
-def _jitter_photometric(rgb: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def _jitter_photometric(
+    rgb: np.ndarray, rng: np.random.Generator, mean: np.ndarray | None = None
+) -> np.ndarray:
     # Brightness and contrast only: hue or saturation changes would falsify colour words.
     contrast, brightness = rng.uniform(0.8, 1.2), rng.uniform(-20.0, 20.0)
-    mean = rgb.reshape(-1, 3).mean(axis=0)
+    if mean is None:
+        mean = rgb.reshape(-1, 3).mean(axis=0)
     out = (rgb.astype(np.float32) - mean) * contrast + mean + brightness
     return np.clip(out, 0, 255).astype(np.uint8)

@@ -3,7 +3,10 @@
 Call ``model(rgb, depth, input_ids, attention_mask)``:
 
 * rgb (B, 3, S, S) float, CLIP-normalised; depth (B, 1, S, S) float metres, 0 = missing;
-* input_ids, attention_mask (B, L<=max_tokens) long, from ``model.tokenize(texts)``.
+* input_ids, attention_mask (B, L<=max_tokens) long, from ``model.tokenize(texts)``;
+* image_index (optional, B) long: expression b refers to image ``image_index[b]``, so rgb and depth
+  may hold fewer images than there are expressions. Each image is encoded once for all of its
+  expressions (training groups an image's expressions this way; it is cheaper and contrasts them).
 
 Returns a dict of (B, 1, S/4, S/4) maps: ``mask``, ``quality``, ``width`` (logits) and ``sin``,
 ``cos`` (raw); see ``loss.py`` for the decoding convention.
@@ -99,9 +102,22 @@ class GeoLanG(nn.Module):
             )
 
     def forward(
-        self, rgb: torch.Tensor, depth: torch.Tensor, input_ids: torch.Tensor, attention_mask: torch.Tensor
+        self,
+        rgb: torch.Tensor,
+        depth: torch.Tensor,
+        input_ids: torch.Tensor,
+        attention_mask: torch.Tensor,
+        image_index: torch.Tensor | None = None,
     ) -> dict[str, torch.Tensor]:
         self._check_inputs(rgb, depth)
+        n_images, n_expr = rgb.shape[0], input_ids.shape[0]
+        if image_index is not None:
+            if image_index.dim() != 1 or image_index.shape[0] != n_expr:
+                raise ValueError(f'image_index must be ({n_expr},); got {tuple(image_index.shape)}')
+            if n_expr and not 0 <= int(image_index.min()) <= int(image_index.max()) < n_images:
+                raise ValueError(f'image_index values must lie in [0, {n_images}) (the images given)')
+        elif n_images != n_expr:
+            raise ValueError(f'{n_images} images for {n_expr} expressions: pass image_index to share images')
         words, pad_mask, sentence = self.text(input_ids, attention_mask)
         refine = None
         if self.dggm is not None:
@@ -112,7 +128,10 @@ class GeoLanG(nn.Module):
 
         features = self.encoder(rgb, refine)
         visual = self.adci(features.blocks)  # C_v at stride 16
-        fused = self.neck(features.maps, visual, sentence)  # C_m
+        maps = features.maps
+        if image_index is not None:
+            maps, visual = [m[image_index] for m in maps], visual[image_index]
+        fused = self.neck(maps, visual, sentence)  # C_m
         fused = self.decoder(fused, words, pad_mask)  # C_c
         return self.projector(fused, sentence)
 

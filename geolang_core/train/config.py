@@ -30,7 +30,11 @@ class TrainConfig:
     out: str = 'runs/geolang'
     epochs: int = 50
     steps: int = 0  # > 0: stop after this many optimiser steps (whatever the epoch)
-    batch_size: int = 8  # per process
+    batch_size: int = 8  # per process (expressions; validation always uses it)
+    # > 0: train on batches of this many images, each with all its expressions (up to max_per_image),
+    # the image encoded once per group (geolang_core.data.grouping); 0: batches of batch_size expressions
+    images_per_batch: int = 0
+    max_per_image: int = 4
     lr: float = PAPER_LR
     backbone_lr_mult: float = 0.1
     weight_decay: float = 0.0
@@ -44,6 +48,7 @@ class TrainConfig:
     workers: int = 2
     device: str = 'cpu'
     amp: bool = False  # CUDA only
+    bf16: bool = False  # CPU only: bfloat16 autocast
     sync_bn: bool = True  # CUDA DDP only (SyncBatchNorm has no CPU kernel)
     time_budget_min: float = 0.0  # > 0: stop (and save) before this much wall time has passed
     augment: bool = False  # light photometric jitter; never flips (it would break left/right expressions)
@@ -60,7 +65,10 @@ class TrainConfig:
         for name in ('epochs', 'batch_size', 'log_every'):
             if getattr(self, name) < 1:
                 raise ValueError(f'train: {name} must be >= 1, got {getattr(self, name)}')
-        for name in ('steps', 'val_every', 'val_limit', 'workers', 'train_limit', 'threads'):
+        if self.max_per_image < 1:
+            raise ValueError(f'train: max_per_image must be >= 1, got {self.max_per_image}')
+        counts = ('steps', 'val_every', 'val_limit', 'workers', 'train_limit', 'threads', 'images_per_batch')
+        for name in counts:
             if getattr(self, name) < 0:
                 raise ValueError(f'train: {name} must be >= 0, got {getattr(self, name)}')
         if not (math.isfinite(self.lr) and self.lr > 0):

@@ -30,6 +30,7 @@ from torch.utils.data.distributed import DistributedSampler
 from tqdm import tqdm
 
 from geolang_core.data import OCIDVLGDataset, collate
+from geolang_core.data.grouping import ImageGroups, collate_groups
 from geolang_core.evaluate import evaluate_model
 from geolang_core.train.config import TrainConfig
 from geolang_core.train.distributed import (
@@ -119,10 +120,16 @@ class Trainer:
             max_items=config.train_limit or None,
             augment=config.augment,
         )
-        if len(self.train_set) < config.batch_size * info.world_size:
+        self.loader_batch = config.batch_size
+        if config.images_per_batch:
+            # Samples become image groups; a batch is images_per_batch of them.
+            self.train_set = ImageGroups(self.train_set, config.max_per_image)
+            self.loader_batch = config.images_per_batch
+        unit = 'image groups' if config.images_per_batch else 'training samples'
+        if len(self.train_set) < self.loader_batch * info.world_size:
             raise ValueError(
-                f'train: {len(self.train_set)} training samples cannot fill one batch of {config.batch_size} '
-                f'on {info.world_size} process(es); lower --batch-size or generate more scenes'
+                f'train: {len(self.train_set)} {unit} cannot fill one batch of {self.loader_batch} '
+                f'on {info.world_size} process(es); lower the batch size or generate more scenes'
             )
         self.val_set = self._val_set()
         self.sampler = DistributedSampler(
@@ -133,7 +140,7 @@ class Trainer:
             seed=config.seed,
             drop_last=True,
         )
-        self.steps_per_epoch = len(self.sampler) // config.batch_size
+        self.steps_per_epoch = len(self.sampler) // self.loader_batch
         self.total_steps = config.steps or config.epochs * self.steps_per_epoch
         if info.enabled:
             if self.device.type == 'cuda' and config.sync_bn:
@@ -242,7 +249,7 @@ class Trainer:
     def _run_epoch(self) -> str:
         """Train until the epoch ends ('epoch'), the step limit ('steps') or the time budget ('time')."""
         config = self.config
-        sampler = SkipSampler(self.sampler, self.batch_in_epoch * config.batch_size)
+        sampler = SkipSampler(self.sampler, self.batch_in_epoch * self.loader_batch)
         sampler.set_epoch(self.epoch)
         for batch in self._loader(sampler):
             loss, parts = self._train_step(batch)
@@ -268,10 +275,10 @@ class Trainer:
         generator.manual_seed(self.config.seed * 1000 + self.epoch)
         return DataLoader(
             self.train_set,
-            batch_size=self.config.batch_size,
+            batch_size=self.loader_batch,
             sampler=sampler,
             num_workers=self.config.workers,
-            collate_fn=collate,
+            collate_fn=collate_groups if self.config.images_per_batch else collate,
             drop_last=True,
             worker_init_fn=_seed_worker,
             generator=generator,
@@ -285,12 +292,14 @@ class Trainer:
             tokens = self.core.tokenize(list(batch['sentence']))
         dev = self.device
         targets = {'mask': batch['mask'].to(dev), **{k: v.to(dev) for k, v in batch['targets'].items()}}
-        with torch.autocast(dev.type, enabled=self.scaler.is_enabled()):
+        image_index = batch.get('image_index')
+        with self._autocast():
             outputs = self.model(
                 batch['rgb'].to(dev),
                 batch['depth'].to(dev),
                 tokens['input_ids'].to(dev),
                 tokens['attention_mask'].to(dev),
+                None if image_index is None else image_index.to(dev),
             )
             total, parts = self.criterion({k: v.float() for k, v in outputs.items()}, targets)
         if not torch.isfinite(total):
@@ -303,6 +312,13 @@ class Trainer:
         self.scaler.step(self.optimizer)
         self.scaler.update()
         return float(total.detach()), {k: float(v.detach()) for k, v in parts.items()}
+
+    def _autocast(self) -> torch.autocast:
+        # CUDA: fp16 with the grad scaler (amp). CPU: bfloat16 (bf16), ~1.2x faster where AMX/AVX512-BF16
+        # exist; the loss is computed in fp32 either way.
+        if self.device.type == 'cuda':
+            return torch.autocast('cuda', enabled=self.scaler.is_enabled())
+        return torch.autocast('cpu', dtype=torch.bfloat16, enabled=self.config.bf16)
 
     def _set_lr(self) -> None:
         epoch_progress = self.step / max(self.steps_per_epoch, 1)

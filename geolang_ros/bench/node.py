@@ -5,9 +5,10 @@ Measured side by side in one run, with the same checkpoint and the same 848x480 
 * bare ``GeoLanGPredictor.predict()`` latency in this process (on a worker thread, like the node's),
   and query-to-GraspResult latency through a ``perception_node`` subprocess (String query out,
   matching result back); their ratio is the node overhead (target <= 1.3);
-* colour and depth frames published at 30 Hz while the node serves queries back to back, against the
+* colour and depth frames published at 30 Hz by a camera stand-in process of its own
+  (``geolang_ros.bench.camera_process``) while the node serves queries back to back, against the
   node's own receive counters (from /diagnostics): frames lost while inference runs (target 0);
-* the node's resident memory (VmRSS / VmHWM; target <= 1.5 GB).
+* the node's resident memory with its inference child process (VmRSS / VmHWM; target <= 1.5 GB).
 
 Bare calls and node queries alternate, so both see the same machine load: first with the stream off
 (the node answers from its latest frame), then with the 30 Hz stream on, counting frames. Without
@@ -45,6 +46,14 @@ def parse_args(argv: list[str], quick: bool) -> argparse.Namespace:
     parser.add_argument('--height', type=int, default=480)
     parser.add_argument('--rate', type=float, default=30.0, help='frame rate of the RGB-D stream (Hz)')
     parser.add_argument('--startup-timeout', type=float, default=120.0, help='seconds for the node to start')
+    parser.add_argument(
+        '--inference-threads', type=int, default=0, help="the node's inference_threads (0: one per core)"
+    )
+    parser.add_argument(
+        '--in-process',
+        action='store_true',
+        help='run the model inside the node process (inference_process:=false), not in its child process',
+    )
     args = parser.parse_args(argv)
     if args.queries < 1 or args.width < 32 or args.height < 32 or not args.rate > 0:
         parser.error('--queries >= 1, --width/--height >= 32 and --rate > 0 are required')
@@ -85,13 +94,39 @@ def _scene(width: int, height: int) -> tuple[np.ndarray, np.ndarray, Any]:
 
 
 def _rss_mb(pid: int) -> tuple[float, float]:
-    """(VmRSS, VmHWM) in MiB of a live process."""
-    fields = {}
-    for line in Path(f'/proc/{pid}/status').read_text().splitlines():
-        key, _, value = line.partition(':')
-        if key in ('VmRSS', 'VmHWM'):
-            fields[key] = float(value.split()[0]) / 1024.0
-    return fields.get('VmRSS', float('nan')), fields.get('VmHWM', float('nan'))
+    """(VmRSS, VmHWM) in MiB of a live process and its descendants (the inference child), summed.
+
+    The sum of peaks is an upper bound of the peak of the sum."""
+    rss = hwm = 0.0
+    for member in [pid, *_descendants(pid)]:
+        fields = {}
+        try:
+            lines = Path(f'/proc/{member}/status').read_text().splitlines()
+        except FileNotFoundError:  # exited meanwhile
+            continue
+        for line in lines:
+            key, _, value = line.partition(':')
+            if key in ('VmRSS', 'VmHWM'):
+                fields[key] = float(value.split()[0]) / 1024.0
+        rss, hwm = rss + fields.get('VmRSS', 0.0), hwm + fields.get('VmHWM', 0.0)
+    return rss, hwm
+
+
+def _descendants(pid: int) -> list[int]:
+    children: dict[int, list[int]] = {}
+    for stat in Path('/proc').glob('[0-9]*/stat'):
+        try:
+            text = stat.read_text()
+        except OSError:
+            continue
+        ppid = int(text.rpartition(')')[2].split()[1])  # the field after the state
+        children.setdefault(ppid, []).append(int(stat.parent.name))
+    found, todo = [], [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            found.append(child)
+            todo.append(child)
+    return found
 
 
 class _BenchGraph:
@@ -169,6 +204,45 @@ class _BenchGraph:
         self.context.try_shutdown()
 
 
+class _CameraProcess:
+    """``geolang_ros.bench.camera_process`` driven over its stdin."""
+
+    def __init__(self, width: int, height: int, rate: float, env: dict[str, str]) -> None:
+        command = [
+            sys.executable, '-m', 'geolang_ros.bench.camera_process',
+            '--width', str(width), '--height', str(height), '--rate', str(rate),
+        ]  # fmt: skip
+        self.process = subprocess.Popen(
+            command, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        self._expect('ready')
+
+    def _expect(self, word: str) -> str:
+        line = self.process.stdout.readline().strip()
+        if not line.startswith(word):
+            raise RuntimeError(
+                f'camera process: expected {word!r}, got {line!r}: {self.process.stderr.read()[-2000:]}'
+            )
+        return line
+
+    def start(self) -> None:
+        self.process.stdin.write('start\n')
+        self.process.stdin.flush()
+
+    def stop(self) -> int:
+        self.process.stdin.write('stop\n')
+        self.process.stdin.flush()
+        return int(self._expect('published').split()[1])
+
+    def close(self) -> None:
+        if self.process.poll() is None:
+            self.process.stdin.close()
+            try:
+                self.process.wait(10)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+
+
 def _timed_in_thread(function, *args: Any) -> float:
     """Wall time (ms) of ``function(*args)`` on a fresh thread, as the node's inference worker runs it.
 
@@ -210,12 +284,16 @@ def _interleaved(graph: _BenchGraph, bare_call: tuple, id_prefix: str, text: str
     return values
 
 
-def _start_node(checkpoint: str, env: dict[str, str]) -> subprocess.Popen:
+def _start_node(
+    checkpoint: str, env: dict[str, str], in_process: bool = False, threads: int = 0
+) -> subprocess.Popen:
     command = [
         sys.executable, '-m', 'geolang_ros.nodes.perception_node', '--ros-args',
         # Frames are static, so idle-phase queries may use the last one (max_frame_age one hour).
         '-p', f'checkpoint:={checkpoint}', '-p', 'max_frame_age:=3600.0', '-p', 'query_timeout:=5.0',
         '-p', 'diagnostics_period:=0.25', '-p', 'queue_size:=2', '-p', 'publish_overlay:=false',
+        '-p', f'inference_process:={"false" if in_process else "true"}',
+        '-p', f'inference_threads:={threads}',
     ]  # fmt: skip
     return subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
@@ -228,7 +306,7 @@ def measure(args: argparse.Namespace, checkpoint: str) -> dict[str, Any]:
     env = _private_ros_env()
     rgb, depth, intrinsics = _scene(args.width, args.height)
     text = 'the red box'
-    node_process = _start_node(checkpoint, env)
+    node_process = _start_node(checkpoint, env, args.in_process, args.inference_threads)
     graph = _BenchGraph(rgb, depth, intrinsics, args.rate)
     try:
         graph.streaming = True
@@ -256,12 +334,16 @@ def measure(args: argparse.Namespace, checkpoint: str) -> dict[str, Any]:
         run_tag = f'bench{os.getpid()}'
         idle = _interleaved(graph, bare_call, f'{run_tag}-idle', text, args.queries)
         time.sleep(0.3)
-        before = graph.fresh_diagnostics()
-        published_before = camera.published
-        graph.streaming = True
-        streamed = _interleaved(graph, bare_call, f'{run_tag}-stream', text, args.queries)
-        graph.streaming = False
-        published = camera.published - published_before
+        # The 30 Hz stream comes from a process of its own, like a camera driver: in this process it
+        # would share the GIL with the bare predict() calls and bunch its frames.
+        stream = _CameraProcess(args.width, args.height, args.rate, env)
+        try:
+            before = graph.fresh_diagnostics()
+            stream.start()
+            streamed = _interleaved(graph, bare_call, f'{run_tag}-stream', text, args.queries)
+            published = stream.stop()
+        finally:
+            stream.close()
         time.sleep(0.5)  # let the last frames arrive before the final count
         after = graph.fresh_diagnostics()
         rss_mb, peak_rss_mb = _rss_mb(node_process.pid)
@@ -276,6 +358,7 @@ def measure(args: argparse.Namespace, checkpoint: str) -> dict[str, Any]:
     color = int(after['color_received']) - int(before['color_received'])
     depth_n = int(after['depth_received']) - int(before['depth_received'])
     figures: dict[str, Any] = {'checkpoint': checkpoint, 'frame': f'{args.width}x{args.height}'}
+    figures['inference'] = "in the node's process" if args.in_process else 'in a child process of the node'
     figures['queries'] = args.queries
     for phase, values in (('idle', idle), ('streaming', streamed)):
         medians = {key: round(statistics.median(v), 2) for key, v in values.items() if key != 'successes'}
@@ -309,7 +392,7 @@ def main(json_output: bool, quick: bool, argv: list[str]) -> int:
     ok_frames = figures['frames_lost'] == 0
     ok_rss = figures['node_peak_rss_mb'] <= TARGET_RSS_MB
     print(f'frame {figures["frame"]}, {figures["queries"]} queries per phase')
-    print(f'checkpoint {figures["checkpoint"]}')
+    print(f'checkpoint {figures["checkpoint"]}; inference {figures["inference"]}')
     for phase, title in (('idle', 'stream off'), ('streaming', f'{args.rate:.0f} Hz stream on')):
         print(
             f'{title:>17}: bare predict() {figures[f"{phase}_bare_ms_median"]:7.1f} ms, '
@@ -325,7 +408,8 @@ def main(json_output: bool, quick: bool, argv: list[str]) -> int:
         f'lost {figures["frames_lost"]}  {"ok" if ok_frames else "MISSED"}'
     )
     print(
-        f'node RSS {figures["node_rss_mb"]:.0f} MiB (peak {figures["node_peak_rss_mb"]:.0f} MiB)   '
+        f'node RSS (with its inference child) {figures["node_rss_mb"]:.0f} MiB '
+        f'(peak {figures["node_peak_rss_mb"]:.0f} MiB)   '
         f'target <= {TARGET_RSS_MB:.0f}  {"ok" if ok_rss else "MISSED"}'
     )
     if json_output:

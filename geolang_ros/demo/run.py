@@ -21,6 +21,7 @@ from __future__ import annotations
 import os
 import re
 import shutil
+import signal
 import socket
 import sys
 import time
@@ -258,8 +259,14 @@ def run_demo(options: DemoOptions) -> int:
     ports = free_loopback_ports(3)
     print_header(sidecar, query, domain_id, ports, options)
     log = NodeLog(out / 'demo_nodes.log', sys.stdout if options.verbose else None)
+    # SIGTERM (kill, timeout, CI cancelling) must unwind like Ctrl-C, so the launcher's finally stops
+    # the nodes: by default Python dies at once and leaves them running on the demo's ROS domain.
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         return _run(options, sidecar, query, env, ports, record, log, phases)
+    except KeyboardInterrupt:
+        print('geolang demo: interrupted; nodes stopped', file=sys.stderr)
+        return 130
     except DemoError as err:
         print(f'FAILED: {err}')
         print(f'node logs: {log.path}; last lines:')
@@ -267,7 +274,12 @@ def run_demo(options: DemoOptions) -> int:
             print(f'  {line}')
         return 1
     finally:
+        signal.signal(signal.SIGTERM, previous)
         log.close()
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt(f'signal {signum}')
 
 
 def _run(options, sidecar, query, env, ports, record, log, phases) -> int:

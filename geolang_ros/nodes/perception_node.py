@@ -44,16 +44,28 @@ from geolang_ros.sync import ApproximateTimeSynchronizer, stamp_ns
 
 
 def build_predictor(params: PerceptionParameters) -> Any:
-    """The GeoLanG predictor the parameters ask for, warmed up."""
-    from geolang_core.predictor import GeoLanGPredictor
+    """The GeoLanG predictor the parameters ask for (in a child process by default), warmed up."""
+    options = {
+        'mask_threshold': params.mask_threshold,
+        'grasp_threshold': params.quality_threshold,
+        'top_n': params.top_n,
+        'fit_opening': params.fit_grasp_opening,
+        'max_opening_m': params.gripper_max_opening,
+    }
+    if params.inference_process:
+        from geolang_core.predictor_process import PredictorProcess
 
-    predictor = GeoLanGPredictor(
-        checkpoint=params.checkpoint or None,
-        device=params.device,
-        mask_threshold=params.mask_threshold,
-        grasp_threshold=params.quality_threshold,
-        top_n=params.top_n,
-    )
+        predictor = PredictorProcess(
+            params.checkpoint or None, params.device, threads=params.inference_threads, **options
+        )
+    else:
+        import torch
+
+        from geolang_core.predictor import GeoLanGPredictor
+
+        if params.inference_threads:
+            torch.set_num_threads(params.inference_threads)
+        predictor = GeoLanGPredictor(params.checkpoint or None, params.device, **options)
     predictor.warmup()
     return predictor
 
@@ -73,6 +85,7 @@ class PerceptionNode(Node):
         super().__init__('perception_node', **node_kwargs)
         self.params = p = declare_and_read(self)
         calibration = load_calibration(p)
+        self._owns_predictor = predictor is None
         self.predictor = predictor if predictor is not None else build_predictor(p)
         self.counters = InputCounters()
         self.frames = FrameBuffer()
@@ -129,11 +142,18 @@ class PerceptionNode(Node):
         mode = calibration.mode if calibration is not None else 'none (camera-frame results only)'
         self.get_logger().info(
             f'ready: colour {p.color_topic}, depth {p.depth_topic}, camera_info {p.camera_info_topic}, '
-            f'queries {p.query_topic}; calibration {mode}'
+            f'queries {p.query_topic}; calibration {mode}; '
+            + (
+                f'inference in child process {self.predictor.pid}'
+                if getattr(self.predictor, 'pid', None)
+                else 'inference in this process'
+            )
         )
 
     def destroy_node(self) -> None:
         self.worker.stop()
+        if self._owns_predictor and hasattr(self.predictor, 'close'):
+            self.predictor.close()  # the inference child process
         super().destroy_node()
 
     # -- inputs

@@ -21,10 +21,20 @@ class PerceptionParameters:
     # '' = the checkpoint shipped with geolang_core.
     checkpoint: str = ''
     device: str = 'cpu'
+    # Run the model in a child process (geolang_core.predictor_process), so that the model's Python
+    # work never holds this node's GIL and image callbacks keep up at 30 Hz; false = in this process.
+    inference_process: bool = True
+    # torch threads for inference (0 = torch's default, one per core).
+    inference_threads: int = 0
     # Target-mask probability and grasp-quality peak thresholds (CROG: 0.35 and 0.4).
     mask_threshold: float = 0.35
     quality_threshold: float = 0.4
     top_n: int = 5
+    # Widen each grasp to clear the predicted target along its closing line, centred on it.
+    fit_grasp_opening: bool = True
+    # The gripper's largest opening (m; the Nova 2 driver's gripper_max_width): a fitted grasp wider
+    # than this is turned to the perpendicular closing line when that one fits.
+    gripper_max_opening: float = 0.085
     # Used for outputs when the colour header has no frame_id.
     camera_frame: str = 'camera_color_optical_frame'
     base_frame: str = 'base_link'
@@ -49,12 +59,15 @@ class PerceptionParameters:
             problems.append(
                 f'calibration_type {self.calibration_type!r} is not one of {", ".join(CALIBRATION_TYPES)}'
             )
-        for name in ('sync_slop', 'max_frame_age', 'depth_scale', 'diagnostics_period'):
+        positive = ('sync_slop', 'max_frame_age', 'depth_scale', 'diagnostics_period', 'gripper_max_opening')
+        for name in positive:
             if not getattr(self, name) > 0:
                 problems.append(f'{name} must be > 0, got {getattr(self, name)}')
         for name in ('query_timeout', 'tool_pose_max_gap'):
             if getattr(self, name) < 0:
                 problems.append(f'{name} must be >= 0, got {getattr(self, name)}')
+        if self.inference_threads < 0:
+            problems.append(f'inference_threads must be >= 0, got {self.inference_threads}')
         for name in ('queue_size', 'top_n', 'sync_queue_size'):
             if getattr(self, name) < 1:
                 problems.append(f'{name} must be >= 1, got {getattr(self, name)}')

@@ -92,3 +92,22 @@ def test_bad_inputs_are_named(texts):
     with pytest.raises(ValueError, match='at most 20'):
         ids = torch.ones(2, 25, dtype=torch.long)
         model(rgb, depth, ids, ids)
+
+
+def test_shared_images_give_the_same_maps_as_repeated_images(texts):
+    # Encoding an image once for several expressions (training groups) is exact, not an approximation.
+    config = tiny_config()
+    torch.manual_seed(0)
+    model = build_model(config).eval()
+    rgb, depth = make_batch(config)
+    tok = model.tokenize(texts)
+    image_index = torch.tensor([1, 1])
+    with torch.no_grad():
+        shared = model(rgb, depth, tok['input_ids'], tok['attention_mask'], image_index)
+        repeated = model(rgb[image_index], depth[image_index], tok['input_ids'], tok['attention_mask'])
+    for key in TASKS:
+        torch.testing.assert_close(shared[key], repeated[key], rtol=1e-5, atol=1e-5)
+    with pytest.raises(ValueError, match='image_index'):
+        model(rgb, depth, tok['input_ids'], tok['attention_mask'], torch.tensor([0, 2]))
+    with pytest.raises(ValueError, match='pass image_index'):
+        model(rgb[:1], depth[:1], tok['input_ids'], tok['attention_mask'])
