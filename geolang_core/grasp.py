@@ -298,29 +298,36 @@ def fit_opening_to_mask(
     mask = np.asarray(mask, bool)
     if mask.ndim != 2:
         raise ValueError(f'mask must be H x W; got shape {mask.shape}')
-    along = _fit_along(rect, mask, rect.angle_rad, rect.w / 2.0, margin, min_margin_px)
+    # Along the predicted closing line the opening only grows; across it, it is the chord's alone.
+    along = _fit_along(rect, mask, rect.angle_rad, rect.w / 2.0, rect.w, margin, min_margin_px)
     if along is None:
         return rect
     if max_opening_px is None or along[0].w <= max_opening_px:
         return along[0]
-    across = _fit_along(
-        rect, mask, float(wrap_angle(rect.angle_rad + math.pi / 2)), rect.h / 2.0, margin, min_margin_px
-    )
+    turned = float(wrap_angle(rect.angle_rad + math.pi / 2))
+    across = _fit_along(rect, mask, turned, rect.h / 2.0, 0.0, margin, min_margin_px)
     if across is not None and across[0].w <= max_opening_px:
-        return replace(across[0], h=rect.h)
+        return across[0]
     # No side fits with the margin: open fully on the narrower side, if the object itself fits.
     fits = [fit for fit in (along, across) if fit is not None and fit[1] < max_opening_px]
     if fits:
         fitted, _chord = min(fits, key=lambda fit: fit[1])
-        return replace(fitted, w=float(max_opening_px), h=rect.h)
+        return replace(fitted, w=float(max_opening_px))
     return along[0]
 
 
 def _fit_along(
-    rect: GraspRect, mask: np.ndarray, angle: float, reach_px: float, margin: float, min_margin_px: float
+    rect: GraspRect,
+    mask: np.ndarray,
+    angle: float,
+    reach_px: float,
+    min_opening: float,
+    margin: float,
+    min_margin_px: float,
 ) -> tuple[GraspRect, float] | None:
-    """``rect`` turned to ``angle``, widened over and centred on the mask chord through its centre,
-    and the chord's length (px); None without mask on that line within ``reach_px``."""
+    """``rect`` turned to ``angle``, opened to at least ``min_opening`` and the mask chord through its
+    centre plus the margin, centred on that chord; with the chord's length (px). None without mask on
+    that line within ``reach_px``."""
     height, width = mask.shape
     direction = np.array([math.cos(angle), -math.sin(angle)])  # image v points down
     reach = int(math.hypot(height, width))
@@ -344,7 +351,6 @@ def _fit_along(
         end += 1
     chord = float(end - start + 1)
     offset = (start + end) / 2.0 - centre
-    base = rect.w if angle == rect.angle_rad else 0.0
-    opening = max(base, chord * (1.0 + margin), chord + 2.0 * min_margin_px)
+    opening = max(min_opening, chord * (1.0 + margin), chord + 2.0 * min_margin_px)
     cx, cy = np.array([rect.cx, rect.cy]) + offset * direction
     return replace(rect, cx=float(cx), cy=float(cy), w=float(opening), angle_rad=float(angle)), chord
