@@ -22,6 +22,10 @@
     inference_process: true
     # torch threads for inference (0 = one per core)
     inference_threads: 0
+    # niceness added to the inference child: on a loaded machine image callbacks run first (0 = same)
+    inference_nice: 10
+    # history depth of the colour and depth subscriptions (frames buffered while the node is busy)
+    image_queue_depth: 10
     # target-mask probability threshold
     mask_threshold: 0.35
     # minimum grasp quality of a candidate (a quality-map peak)
@@ -30,6 +34,8 @@
     top_n: 5
     # widen each grasp to clear the predicted target along its closing line, centred on it
     fit_grasp_opening: true
+    # a query names one object: keep only the predicted mask's strongest connected component
+    single_object: true
     # the gripper's largest opening (m): a fitted grasp wider than this turns to the object's short side
     gripper_max_opening: 0.085
     # frame of the outputs when the colour header has no frame_id

@@ -53,6 +53,7 @@ def evaluate_model(
     top_n: int = 5,
     crog_compat: bool = False,
     grasps_in_mask: bool = False,
+    single_object: bool = False,
     mask_threshold: float = MASK_THRESHOLD,
     grasp_threshold: float = 0.4,
     limit: int = 0,
@@ -103,6 +104,7 @@ def evaluate_model(
                     grasp_threshold=grasp_threshold,
                     top_n=top_n,
                     grasps_in_mask=grasps_in_mask,
+                    single_object=single_object,
                 )
                 gt_mask, gt_grasps = batch['orig_mask'][i], batch['grasps'][i]
                 expr_type = batch['expr_type'][i]

@@ -42,6 +42,7 @@ from geolang_core.data.letterbox import (
     warp_rgb,
 )
 from geolang_core.grasp import GraspRect, decode_grasps, fit_opening_to_mask
+from geolang_core.target_mask import strongest_component
 from geolang_core.transforms import make_transform, rotation_about_z
 
 CHECKPOINT_DIR = Path(__file__).resolve().parent / 'checkpoints'
@@ -251,20 +252,32 @@ def decode_sample(
     min_distance: int = 2,
     top_n: int = 5,
     grasps_in_mask: bool = False,
+    single_object: bool = False,
 ) -> tuple[np.ndarray, list[GraspRect]]:
     """One sample's raw outputs (maps (1, h, w) or (h, w)) -> (mask probability H x W at the original
     resolution, up to ``top_n`` grasps best first in original pixels). Grasp peaks are only sought where
     the input shows the image (never in the letterbox bands), and on the predicted target when
-    ``grasps_in_mask``. Shared by the predictor and ``geolang eval``."""
+    ``grasps_in_mask``. ``single_object`` keeps only the mask's strongest connected component
+    (``geolang_core.target_mask``): the probability of the other components is set to 0, and grasps
+    in the mask are sought on that component only. Shared by the predictor and ``geolang eval``."""
     inverse = np.asarray(inverse, np.float64)
     prob = mask_probability(outputs['mask'], inverse, orig_hw, input_size)
     maps = {k: _upsample(outputs[k], input_size) for k in ('mask', 'quality', 'sin', 'cos', 'width')}
     quality = torch.sigmoid(maps['quality']).numpy() * content_region(inverse, orig_hw, input_size)
+    grasp_mask = torch.sigmoid(maps['mask']).numpy() if grasps_in_mask else None
+    if single_object:
+        binary = prob > mask_threshold
+        dropped = binary & ~strongest_component(binary, prob)
+        if dropped.any():
+            prob = np.where(dropped, 0.0, prob)
+            if grasp_mask is not None:  # the dropped pixels, letterboxed like the model's maps
+                A = invert_affine(inverse)
+                grasp_mask = grasp_mask * (warp_depth(dropped.astype(np.uint8), A, input_size) == 0)
     rects = decode_grasps(
         quality,
         (0.5 * torch.atan2(maps['sin'], maps['cos'])).numpy(),
         torch.sigmoid(maps['width']).numpy(),
-        mask=torch.sigmoid(maps['mask']).numpy() if grasps_in_mask else None,
+        mask=grasp_mask,
         mask_threshold=mask_threshold,
         threshold=grasp_threshold,
         min_distance=min_distance,
@@ -369,6 +382,8 @@ class GeoLanGPredictor:
       grasp_threshold, min_distance: the quality-peak test (CROG: 0.4, 2 px at input resolution).
       top_n: how many grasps to return.
       grasps_in_mask: only look for grasp peaks on the predicted target.
+      single_object: keep only the mask's strongest connected component, since a query names one
+        object (``geolang_core.target_mask``); False = the mask as the model gives it.
       depth_radius: half-size of the depth window at each grasp centre, original pixels.
       fit_opening: widen each grasp to clear the predicted target along its closing line and centre
         it there (``geolang_core.grasp.fit_opening_to_mask``); False = the width map as decoded.
@@ -387,6 +402,7 @@ class GeoLanGPredictor:
         min_distance: int = 2,
         top_n: int = 5,
         grasps_in_mask: bool = True,
+        single_object: bool = True,
         depth_radius: int = 3,
         fit_opening: bool = True,
         max_opening_m: float | None = 0.085,
@@ -406,7 +422,7 @@ class GeoLanGPredictor:
         self.mask_threshold, self.grasp_threshold = float(mask_threshold), float(grasp_threshold)
         self.min_distance, self.top_n = int(min_distance), int(top_n)
         self.grasps_in_mask, self.depth_radius = bool(grasps_in_mask), int(depth_radius)
-        self.fit_opening = bool(fit_opening)
+        self.fit_opening, self.single_object = bool(fit_opening), bool(single_object)
         if max_opening_m is not None and not max_opening_m > 0:
             raise ValueError(f'max_opening_m must be > 0 or None, got {max_opening_m}')
         self.max_opening_m = None if max_opening_m is None else float(max_opening_m)
@@ -490,6 +506,7 @@ class GeoLanGPredictor:
                 min_distance=self.min_distance,
                 top_n=self.top_n,
                 grasps_in_mask=self.grasps_in_mask,
+                single_object=self.single_object,
             )
             mask = prob > self.mask_threshold
             if self.fit_opening:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing as mp
+import os
 import threading
 import time
 import traceback
@@ -30,9 +31,13 @@ from geolang_core.camera import CameraIntrinsics
 __all__ = ['PredictorProcess']
 
 
-def _serve(conn: Connection, checkpoint: str | None, device: str, threads: int, kwargs: dict) -> None:
+def _serve(
+    conn: Connection, checkpoint: str | None, device: str, threads: int, nice: int, kwargs: dict
+) -> None:
     """Child main loop: build the predictor, then answer ('predict' | 'warmup' | 'stop') requests."""
     try:
+        if nice > 0:
+            os.nice(nice)  # before torch starts its thread pool, which inherits it
         import torch
 
         if threads > 0:
@@ -67,7 +72,9 @@ class PredictorProcess:
     """A predictor served by a spawned child process; thread-safe (calls are serialised).
 
     Arguments are those of ``GeoLanGPredictor`` (checkpoint, device and its keyword options), plus
-    ``threads`` (torch threads in the child; 0 = torch's default) and ``start_timeout_s``.
+    ``threads`` (torch threads in the child; 0 = torch's default), ``nice`` (added to the child's
+    niceness, so that on a busy machine the caller's own threads, such as a node's image callbacks,
+    run first and inference takes the CPU time left over; 0 = same priority) and ``start_timeout_s``.
     """
 
     def __init__(
@@ -76,10 +83,13 @@ class PredictorProcess:
         device: str = 'cpu',
         *,
         threads: int = 0,
+        nice: int = 0,
         start_timeout_s: float = 300.0,
         **predictor_kwargs: Any,
     ) -> None:
-        self._args = (None if checkpoint is None else str(checkpoint), str(device), int(threads))
+        if not 0 <= int(nice) <= 19:
+            raise ValueError(f'nice must be in 0..19, got {nice}')
+        self._args = (None if checkpoint is None else str(checkpoint), str(device), int(threads), int(nice))
         self._kwargs = dict(predictor_kwargs)
         self._start_timeout_s = float(start_timeout_s)
         self._lock = threading.Lock()

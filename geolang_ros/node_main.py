@@ -1,9 +1,10 @@
 """``run_node``: the Jazzy-safe ``main()`` body every GeoLanG node uses.
 
 Jazzy's ``rclpy.init`` returns None (no ``with rclpy.init():``), so this is the explicit form:
-init, build the node, spin a MultiThreadedExecutor, treat Ctrl-C (SIGINT) and SIGTERM as a clean
-stop, destroy the node and ``try_shutdown``. rclpy's own signal handlers cover both signals; they
-shut the context down, which ends ``spin`` with ExternalShutdownException.
+init, build the node, spin a ``PooledExecutor`` (a MultiThreadedExecutor without its busy
+loop), treat Ctrl-C (SIGINT) and SIGTERM as a clean stop, destroy the node and ``try_shutdown``.
+rclpy's own signal handlers cover both signals; they shut the context down, which ends ``spin``
+with ExternalShutdownException.
 
 Usage in a node module::
 
@@ -17,9 +18,11 @@ import sys
 from collections.abc import Callable, Sequence
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+
+from geolang_ros.executors import PooledExecutor
 
 
 def run_node(
@@ -37,10 +40,10 @@ def run_node(
         signal_handler_options=SignalHandlerOptions.ALL,
     )
     node: Node | None = None
-    executor: MultiThreadedExecutor | None = None
+    executor: PooledExecutor | None = None
     code = 0
     try:
-        executor = MultiThreadedExecutor(num_threads=num_threads)
+        executor = PooledExecutor(num_threads=num_threads)
         try:
             node = node_factory()
         except (ValueError, FileNotFoundError, KeyError) as err:
@@ -63,7 +66,7 @@ def run_node(
     return code
 
 
-def _tear_down(executor: MultiThreadedExecutor | None, node: Node | None) -> None:
+def _tear_down(executor: PooledExecutor | None, node: Node | None) -> None:
     """Shut the executor, node and context down; a second Ctrl-C while doing so must not escape."""
     try:
         if executor is not None:

@@ -29,3 +29,14 @@ CAMERA_INFO_QOS = SENSOR_DATA_QOS
 QUERY_QOS = RELIABLE_QOS
 RESULT_QOS = RELIABLE_QOS
 STATUS_QOS = RELIABLE_QOS
+
+
+def image_qos(depth: int) -> QoSProfile:
+    """Sensor-data QoS with a history of ``depth`` frames (the subscriber side's burst buffer)."""
+    profile = QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=int(depth),
+        reliability=IMAGE_QOS.reliability,
+        durability=IMAGE_QOS.durability,
+    )
+    return profile

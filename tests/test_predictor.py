@@ -343,3 +343,13 @@ def test_child_process_predictor_names_a_missing_checkpoint(tmp_path):
 
     with pytest.raises(FileNotFoundError, match=r'nothing\.safetensors'):
         PredictorProcess(tmp_path / 'nothing.safetensors')
+
+
+def test_child_process_predictor_runs_at_the_asked_niceness(tiny_checkpoint):
+    from geolang_core.predictor_process import PredictorProcess
+
+    own = os.getpriority(os.PRIO_PROCESS, 0)
+    with PredictorProcess(tiny_checkpoint, threads=1, nice=7) as remote:
+        assert os.getpriority(os.PRIO_PROCESS, remote.pid) == min(own + 7, 19)
+    with pytest.raises(ValueError, match='nice'):
+        PredictorProcess(tiny_checkpoint, nice=25)

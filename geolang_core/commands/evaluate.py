@@ -31,6 +31,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action='store_true',
         help='decode grasps on the predicted target only (as the predictor)',
     )
+    parser.add_argument(
+        '--single-object',
+        action='store_true',
+        help="keep the mask's strongest connected component only (as the predictor)",
+    )
     parser.add_argument('--overlays', type=int, default=0, metavar='K', help='save K overlay PNGs')
     parser.add_argument('--overlay-dir', default='eval_overlays', help='folder for the overlays')
     parser.add_argument('--json', action='store_true', help='print one JSON object as the last line')
@@ -64,6 +69,7 @@ def run(args: argparse.Namespace) -> int:
         top_n=args.top_n,
         crog_compat=args.crog_compat,
         grasps_in_mask=args.grasps_in_mask,
+        single_object=args.single_object,
         limit=args.limit,
         overlays=args.overlays,
         overlay_dir=args.overlay_dir,

@@ -3,7 +3,8 @@
 In the bench's own process the publisher shared the GIL and the cores' time with the bare
 ``predict()`` calls it is compared with, so late or bunched frames were the bench's doing, not the
 node's. Driven over stdin: ``start`` begins publishing at ``--rate``, ``stop`` ends it and prints
-``published N``; end of input exits.
+``published N``; end of input exits. It reports ``ready`` once a colour and a depth subscriber
+have matched.
 
     python -m geolang_ros.bench.camera_process --width 848 --height 480 --rate 30
 """
@@ -23,6 +24,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--width', type=int, default=848)
     parser.add_argument('--height', type=int, default=480)
     parser.add_argument('--rate', type=float, default=30.0)
+    parser.add_argument('--match-timeout', type=float, default=60.0, help='seconds to wait for a subscriber')
     args = parser.parse_args(argv)
 
     import rclpy
@@ -44,6 +46,14 @@ def main(argv: list[str] | None = None) -> int:
     executor.add_node(node)
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
+    # Frames published before discovery has matched the subscriber are never delivered (volatile),
+    # and would count as lost: report ready only once the colour and depth readers are matched.
+    deadline = time.monotonic() + args.match_timeout
+    while min(camera.color_pub.get_subscription_count(), camera.depth_pub.get_subscription_count()) < 1:
+        if time.monotonic() > deadline:
+            print(f'no subscriber matched within {args.match_timeout:.0f} s', flush=True)
+            return 1
+        time.sleep(0.05)
     print('ready', flush=True)
     try:
         for line in sys.stdin:

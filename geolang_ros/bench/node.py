@@ -2,9 +2,11 @@
 
 Measured side by side in one run, with the same checkpoint and the same 848x480 frame:
 
-* bare ``GeoLanGPredictor.predict()`` latency in this process (on a worker thread, like the node's),
-  and query-to-GraspResult latency through a ``perception_node`` subprocess (String query out,
-  matching result back); their ratio is the node overhead (target <= 1.3);
+* bare ``GeoLanGPredictor.predict()`` latency, timed inside a process of its own around the call
+  (a ``PredictorProcess`` with the node's threads and niceness: the same conditions as the node's
+  inference child, minus ROS and the pipe), and query-to-GraspResult latency through a
+  ``perception_node`` subprocess (String query out, matching result back); their ratio is the node
+  overhead (target <= 1.3);
 * colour and depth frames published at 30 Hz by a camera stand-in process of its own
   (``geolang_ros.bench.camera_process``) while the node serves queries back to back, against the
   node's own receive counters (from /diagnostics): frames lost while inference runs (target 0);
@@ -50,11 +52,16 @@ def parse_args(argv: list[str], quick: bool) -> argparse.Namespace:
         '--inference-threads', type=int, default=0, help="the node's inference_threads (0: one per core)"
     )
     parser.add_argument(
+        '--inference-nice', type=int, default=10, help="the node's inference_nice (0: same priority)"
+    )
+    parser.add_argument(
         '--in-process',
         action='store_true',
         help='run the model inside the node process (inference_process:=false), not in its child process',
     )
     args = parser.parse_args(argv)
+    if not 0 <= args.inference_nice <= 19:
+        parser.error('--inference-nice must be in 0..19')
     if args.queries < 1 or args.width < 32 or args.height < 32 or not args.rate > 0:
         parser.error('--queries >= 1, --width/--height >= 32 and --rate > 0 are required')
     return args
@@ -137,10 +144,10 @@ class _BenchGraph:
         from diagnostic_msgs.msg import DiagnosticArray
         from geolang_msgs.msg import GraspResult
         from rclpy.context import Context
-        from rclpy.executors import MultiThreadedExecutor
         from std_msgs.msg import String
 
         from geolang_ros import qos
+        from geolang_ros.executors import PooledExecutor
         from geolang_ros.perception.d405_publisher import D405FramePublisher
 
         self.String = String
@@ -158,7 +165,7 @@ class _BenchGraph:
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, qos.STATUS_QOS)
         self.streaming = False
         self.node.create_timer(1.0 / rate, self._tick)
-        self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
+        self.executor = PooledExecutor(num_threads=2, context=self.context)
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self.executor.spin, daemon=True)
         self._thread.start()
@@ -243,26 +250,9 @@ class _CameraProcess:
                 self.process.kill()
 
 
-def _timed_in_thread(function, *args: Any) -> float:
-    """Wall time (ms) of ``function(*args)`` on a fresh thread, as the node's inference worker runs it.
-
-    Under CPU contention torch's OpenMP pool is far slower from the main thread (0.5-8 s against
-    0.12-0.4 s for the same predict() on a loaded 2-core machine), so the main thread is no fair baseline.
-    """
-    elapsed: list[float] = []
-
-    def run() -> None:
-        started = time.perf_counter()
-        function(*args)
-        elapsed.append((time.perf_counter() - started) * 1e3)
-
-    thread = threading.Thread(target=run, name='bench-predict')
-    thread.start()
-    thread.join()
-    if not elapsed:
-        msg = 'predict() raised on the benchmark thread (see the traceback above)'
-        raise RuntimeError(msg)
-    return elapsed[0]
+def _bare_predict_ms(predictor: Any, *args: Any) -> float:
+    """``predict()``'s own wall time (ms), timed inside the baseline process around the call."""
+    return float(predictor.predict(*args).timings_ms['total'])
 
 
 def _interleaved(graph: _BenchGraph, bare_call: tuple, id_prefix: str, text: str, n: int) -> dict[str, list]:
@@ -275,7 +265,7 @@ def _interleaved(graph: _BenchGraph, bare_call: tuple, id_prefix: str, text: str
         'successes': [],
     }
     for i in range(n):
-        values['bare'].append(_timed_in_thread(*bare_call))
+        values['bare'].append(_bare_predict_ms(*bare_call))
         latency, result = graph.query(f'{id_prefix}{i}', text)
         values['node'].append(latency)
         values['node_internal'].append(result.total_time_ms)  # query arrival to result, inside the node
@@ -285,7 +275,7 @@ def _interleaved(graph: _BenchGraph, bare_call: tuple, id_prefix: str, text: str
 
 
 def _start_node(
-    checkpoint: str, env: dict[str, str], in_process: bool = False, threads: int = 0
+    checkpoint: str, env: dict[str, str], in_process: bool = False, threads: int = 0, nice: int = 10
 ) -> subprocess.Popen:
     command = [
         sys.executable, '-m', 'geolang_ros.nodes.perception_node', '--ros-args',
@@ -293,20 +283,21 @@ def _start_node(
         '-p', f'checkpoint:={checkpoint}', '-p', 'max_frame_age:=3600.0', '-p', 'query_timeout:=5.0',
         '-p', 'diagnostics_period:=0.25', '-p', 'queue_size:=2', '-p', 'publish_overlay:=false',
         '-p', f'inference_process:={"false" if in_process else "true"}',
-        '-p', f'inference_threads:={threads}',
+        '-p', f'inference_threads:={threads}', '-p', f'inference_nice:={nice}',
     ]  # fmt: skip
     return subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
 def measure(args: argparse.Namespace, checkpoint: str) -> dict[str, Any]:
-    from geolang_core.predictor import GeoLanGPredictor
+    from geolang_core.predictor_process import PredictorProcess
     from geolang_ros.perception.frame_buffer import SyncedFrame
     from geolang_ros.perception.frame_decoding import decode_frame
 
     env = _private_ros_env()
     rgb, depth, intrinsics = _scene(args.width, args.height)
     text = 'the red box'
-    node_process = _start_node(checkpoint, env, args.in_process, args.inference_threads)
+    node_process = _start_node(checkpoint, env, args.in_process, args.inference_threads, args.inference_nice)
+    predictor = None
     graph = _BenchGraph(rgb, depth, intrinsics, args.rate)
     try:
         graph.streaming = True
@@ -326,11 +317,11 @@ def measure(args: argparse.Namespace, checkpoint: str) -> dict[str, Any]:
         # Bare predict() gets the node's own decoding of the frame as published. Bare calls and node
         # queries alternate, so both see the same machine load; first with the stream off (the node
         # answers from its latest frame), then with the 30 Hz stream on, counting frames.
-        predictor = GeoLanGPredictor(checkpoint)
+        predictor = PredictorProcess(checkpoint, threads=args.inference_threads, nice=args.inference_nice)
         predictor.warmup((args.height, args.width))
         camera = graph.camera
         decoded = decode_frame(SyncedFrame(*camera.messages, time.monotonic()), 0.001)
-        bare_call = (predictor.predict, decoded.rgb, decoded.depth_m, decoded.intrinsics, text)
+        bare_call = (predictor, decoded.rgb, decoded.depth_m, decoded.intrinsics, text)
         run_tag = f'bench{os.getpid()}'
         idle = _interleaved(graph, bare_call, f'{run_tag}-idle', text, args.queries)
         time.sleep(0.3)
@@ -348,6 +339,8 @@ def measure(args: argparse.Namespace, checkpoint: str) -> dict[str, Any]:
         after = graph.fresh_diagnostics()
         rss_mb, peak_rss_mb = _rss_mb(node_process.pid)
     finally:
+        if predictor is not None:
+            predictor.close()
         graph.close()
         node_process.terminate()
         try:
@@ -359,6 +352,7 @@ def measure(args: argparse.Namespace, checkpoint: str) -> dict[str, Any]:
     depth_n = int(after['depth_received']) - int(before['depth_received'])
     figures: dict[str, Any] = {'checkpoint': checkpoint, 'frame': f'{args.width}x{args.height}'}
     figures['inference'] = "in the node's process" if args.in_process else 'in a child process of the node'
+    figures['inference_nice'] = args.inference_nice
     figures['queries'] = args.queries
     for phase, values in (('idle', idle), ('streaming', streamed)):
         medians = {key: round(statistics.median(v), 2) for key, v in values.items() if key != 'successes'}

@@ -21,9 +21,9 @@ class DemoClient:
         from geolang_msgs.msg import PickStatus
         from geometry_msgs.msg import PoseStamped
         from rclpy.context import Context
-        from rclpy.executors import MultiThreadedExecutor
         from sensor_msgs.msg import Image
 
+        from geolang_ros.executors import PooledExecutor
         from geolang_ros.query_client import QueryClient
 
         self.context = Context()
@@ -37,7 +37,7 @@ class DemoClient:
         self.node.create_subscription(PickStatus, '/dobot/pick_status', self._on_pick, RELIABLE_QOS)
         self.node.create_subscription(PoseStamped, '/dobot/tool_pose', self._on_tool_pose, STATUS_QOS)
         self.queries = QueryClient(self.node, spin=False)
-        self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
+        self.executor = PooledExecutor(num_threads=2, context=self.context)
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, name='demo-spin', daemon=True)
         self._thread.start()

@@ -50,13 +50,18 @@ def build_predictor(params: PerceptionParameters) -> Any:
         'grasp_threshold': params.quality_threshold,
         'top_n': params.top_n,
         'fit_opening': params.fit_grasp_opening,
+        'single_object': params.single_object,
         'max_opening_m': params.gripper_max_opening,
     }
     if params.inference_process:
         from geolang_core.predictor_process import PredictorProcess
 
         predictor = PredictorProcess(
-            params.checkpoint or None, params.device, threads=params.inference_threads, **options
+            params.checkpoint or None,
+            params.device,
+            threads=params.inference_threads,
+            nice=params.inference_nice,
+            **options,
         )
     else:
         import torch
@@ -115,20 +120,28 @@ class PerceptionNode(Node):
         self.overlay_pub = self.create_publisher(Image, '/geolang/overlay', qos.RESULT_QOS)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', qos.STATUS_QOS)
 
-        # Images in their own exclusive group: they never wait behind a query or the service.
-        sensors = MutuallyExclusiveCallbackGroup()
-        self.create_subscription(Image, p.color_topic, self._on_color, qos.IMAGE_QOS, callback_group=sensors)
-        self.create_subscription(Image, p.depth_topic, self._on_depth, qos.IMAGE_QOS, callback_group=sensors)
+        # One exclusive group per input: each stream's callbacks run in order, and no callback ever
+        # waits for another input's. Colour and depth sharing one group made rclpy retry the waiting
+        # one in a tight loop while the other ran (0.8 of a core under inference load, frames lost).
+        def own_group() -> MutuallyExclusiveCallbackGroup:
+            return MutuallyExclusiveCallbackGroup()
+
+        image_qos = qos.image_qos(p.image_queue_depth)
+        self.create_subscription(Image, p.color_topic, self._on_color, image_qos, callback_group=own_group())
+        self.create_subscription(Image, p.depth_topic, self._on_depth, image_qos, callback_group=own_group())
         self.create_subscription(
-            CameraInfo, p.camera_info_topic, self._on_camera_info, qos.CAMERA_INFO_QOS, callback_group=sensors
+            CameraInfo,
+            p.camera_info_topic,
+            self._on_camera_info,
+            qos.CAMERA_INFO_QOS,
+            callback_group=own_group(),
         )
-        requests = MutuallyExclusiveCallbackGroup()
         self.create_subscription(
-            String, p.query_topic, self._on_query, qos.QUERY_QOS, callback_group=requests
+            String, p.query_topic, self._on_query, qos.QUERY_QOS, callback_group=own_group()
         )
         if self.base.eye_in_hand:
             self.create_subscription(
-                PoseStamped, p.tool_pose_topic, self._on_tool_pose, qos.STATUS_QOS, callback_group=requests
+                PoseStamped, p.tool_pose_topic, self._on_tool_pose, qos.STATUS_QOS, callback_group=own_group()
             )
         # Reentrant: each service call blocks its own executor thread until its result is ready.
         self.create_service(
@@ -137,7 +150,7 @@ class PerceptionNode(Node):
             self._on_query_service,
             callback_group=ReentrantCallbackGroup(),
         )
-        self.create_timer(p.diagnostics_period, self._publish_diagnostics, callback_group=requests)
+        self.create_timer(p.diagnostics_period, self._publish_diagnostics, callback_group=own_group())
         self.worker.start()
         mode = calibration.mode if calibration is not None else 'none (camera-frame results only)'
         self.get_logger().info(

@@ -26,12 +26,20 @@ class PerceptionParameters:
     inference_process: bool = True
     # torch threads for inference (0 = torch's default, one per core).
     inference_threads: int = 0
+    # Added to the inference child's niceness: on a loaded machine the image callbacks run first and
+    # inference takes the CPU time left over (0 = same priority as the node).
+    inference_nice: int = 10
+    # History depth of the colour and depth subscriptions (sensor-data QoS keeps 5): frames that
+    # arrive while the executor is busy wait here instead of replacing each other.
+    image_queue_depth: int = 10
     # Target-mask probability and grasp-quality peak thresholds (CROG: 0.35 and 0.4).
     mask_threshold: float = 0.35
     quality_threshold: float = 0.4
     top_n: int = 5
     # Widen each grasp to clear the predicted target along its closing line, centred on it.
     fit_grasp_opening: bool = True
+    # A query names one object: keep only the predicted mask's strongest connected component.
+    single_object: bool = True
     # The gripper's largest opening (m; the Nova 2 driver's gripper_max_width): a fitted grasp wider
     # than this is turned to the perpendicular closing line when that one fits.
     gripper_max_opening: float = 0.085
@@ -66,9 +74,11 @@ class PerceptionParameters:
         for name in ('query_timeout', 'tool_pose_max_gap'):
             if getattr(self, name) < 0:
                 problems.append(f'{name} must be >= 0, got {getattr(self, name)}')
+        if not 0 <= self.inference_nice <= 19:
+            problems.append(f'inference_nice must be in 0..19, got {self.inference_nice}')
         if self.inference_threads < 0:
             problems.append(f'inference_threads must be >= 0, got {self.inference_threads}')
-        for name in ('queue_size', 'top_n', 'sync_queue_size'):
+        for name in ('queue_size', 'top_n', 'sync_queue_size', 'image_queue_depth'):
             if getattr(self, name) < 1:
                 problems.append(f'{name} must be >= 1, got {getattr(self, name)}')
         if problems:

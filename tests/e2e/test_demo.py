@@ -1,5 +1,5 @@
 """`geolang demo` end to end, as CI runs it: the bundled bag through perception and the driver into
-the DOBOT simulator, in its own processes, on this session's ROS domain (loopback only).
+the DOBOT simulator, in its own processes, on a ROS domain of its own (the session's + 130), loopback only.
 
 With the shipped (trained) checkpoint the demo should pass: exit 0 and a pick within 2 cm; a miss is
 reported as an expected failure with the measured error, after every other check has held. Until that
@@ -46,8 +46,11 @@ def tiny_checkpoint(tmp_path_factory) -> str:
 @pytest.mark.timeout(240)
 def test_demo_end_to_end(tmp_path, ros_env, python_exe, request):
     trained = _shipped_checkpoint()
+    # A domain of its own: the session's domain may hold other tests' session-long nodes (the ROS
+    # tests' responder also answers /grasp_query), and the demo must hear only its own graph.
+    domain = str(int(os.environ['ROS_DOMAIN_ID']) + 130)
     cmd = [python_exe, '-m', 'geolang_core.cli', 'demo', '--out', str(tmp_path), '--no-docs-overlay',
-           '--domain-id', os.environ['ROS_DOMAIN_ID']]  # fmt: skip
+           '--domain-id', domain]  # fmt: skip
     if not trained:
         cmd += ['--checkpoint', request.getfixturevalue('tiny_checkpoint'),
                 '--set', 'perception.quality_threshold=0.01', '--set', 'perception.mask_threshold=0.01',
@@ -59,7 +62,7 @@ def test_demo_end_to_end(tmp_path, ros_env, python_exe, request):
     run = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=230, cwd=REPO)
     seconds = time.monotonic() - started
     out = run.stdout + run.stderr
-    assert 'ROS_DOMAIN_ID=' + os.environ['ROS_DOMAIN_ID'] in out, out
+    assert 'ROS_DOMAIN_ID=' + domain in out, out
     assert re.search(r'GraspResult \[demo-\d+\] .*success=True', out), out
     assert 'EnableRobot()' in out and re.search(r'MovJ\(pose=\{', out), out
     # perception composed T_base_tool (from the simulated arm) with the bundled calibration correctly

@@ -173,6 +173,7 @@ def test_trained_checkpoint_finds_the_target_and_a_base_grasp_within_2cm(dataset
         if iou < 0.5 or distance > 0.02:
             misses.append(measured[-1])
     assert len(measured) >= 2
+    print('trained checkpoint on the easy scenes: ' + '; '.join(measured))  # shown with -s
     if misses:
         # The bar belongs to the shipped checkpoint's quality (issue 5 stays open until it is met);
         # the figures go into the report instead of a red suite.
