@@ -35,6 +35,8 @@
     top_n: 5
     # widen each grasp to clear the predicted target along its closing line, centred on it
     fit_grasp_opening: true
+    # slide a grasp across a long target (stick, lying bottle) to the middle of its long axis
+    centre_long_objects: true
     # a query names one object: keep only the predicted mask's strongest connected component
     single_object: true
     # the gripper's largest opening (m): a fitted grasp wider than this turns to the object's short side

@@ -316,6 +316,42 @@ def fit_opening_to_mask(
     return along[0]
 
 
+def centre_on_long_axis(
+    rect: GraspRect, mask: np.ndarray, elongation: float = 2.0, max_cos: float = 0.5
+) -> GraspRect:
+    """Slide a grasp across a long target to the middle of the target's long axis.
+
+    A parallel-jaw grasp on a stick, a lying bottle or a long box holds best near the middle of the
+    object's long axis: near one end, the object's weight twists it out of the fingers as it is
+    lifted (in simtrial, predicted grasps 8 cm from the middle of an 18 cm stick lifted nothing). If
+    the mask's principal axes differ in spread by at least ``elongation`` (the square root of the
+    ratio of its covariance eigenvalues) and the grasp closes across the long axis (the cosine of the
+    angle between the two at most ``max_cos``), the centre moves along the long axis to the mask's
+    centroid; its place across the axis stays. Re-fit the opening afterwards. Other grasps, and
+    masks of fewer than 10 pixels, are returned unchanged.
+    """
+    mask = np.asarray(mask, bool)
+    if mask.ndim != 2:
+        raise ValueError(f'mask must be H x W; got shape {mask.shape}')
+    if not elongation >= 1.0:
+        raise ValueError(f'elongation must be >= 1, got {elongation}')
+    rows, cols = np.nonzero(mask)
+    if len(rows) < 10:
+        return rect
+    points = np.stack([cols, rows], axis=1).astype(np.float64)
+    centroid = points.mean(axis=0)
+    spread, axes = np.linalg.eigh(np.cov((points - centroid).T))
+    if spread[1] < elongation**2 * max(spread[0], 1e-9):
+        return rect
+    major = axes[:, 1]
+    closing = np.array([math.cos(rect.angle_rad), -math.sin(rect.angle_rad)])  # image v points down
+    if abs(float(closing @ major)) > max_cos:
+        return rect
+    centre = np.array([rect.cx, rect.cy])
+    moved = centre - float((centre - centroid) @ major) * major
+    return replace(rect, cx=float(moved[0]), cy=float(moved[1]))
+
+
 def _fit_along(
     rect: GraspRect,
     mask: np.ndarray,

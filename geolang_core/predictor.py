@@ -41,7 +41,7 @@ from geolang_core.data.letterbox import (
     warp_depth,
     warp_rgb,
 )
-from geolang_core.grasp import GraspRect, decode_grasps, fit_opening_to_mask
+from geolang_core.grasp import GraspRect, centre_on_long_axis, decode_grasps, fit_opening_to_mask
 from geolang_core.target_mask import strongest_component
 from geolang_core.transforms import make_transform, rotation_about_z
 
@@ -387,6 +387,8 @@ class GeoLanGPredictor:
       depth_radius: half-size of the depth window at each grasp centre, original pixels.
       fit_opening: widen each grasp to clear the predicted target along its closing line and centre
         it there (``geolang_core.grasp.fit_opening_to_mask``); False = the width map as decoded.
+      centre_long_objects: with ``fit_opening``, slide a grasp across a long target to the middle of
+        its long axis (a stick, a lying bottle; ``geolang_core.grasp.centre_on_long_axis``).
       max_opening_m: the gripper's largest opening; a fitted grasp wider than this is turned to the
         perpendicular closing line when that one fits (None: no limit).
       model: an already built model (tests, training); overrides ``checkpoint``.
@@ -405,6 +407,7 @@ class GeoLanGPredictor:
         single_object: bool = True,
         depth_radius: int = 3,
         fit_opening: bool = True,
+        centre_long_objects: bool = True,
         max_opening_m: float | None = 0.085,
         model: torch.nn.Module | None = None,
     ) -> None:
@@ -423,6 +426,7 @@ class GeoLanGPredictor:
         self.min_distance, self.top_n = int(min_distance), int(top_n)
         self.grasps_in_mask, self.depth_radius = bool(grasps_in_mask), int(depth_radius)
         self.fit_opening, self.single_object = bool(fit_opening), bool(single_object)
+        self.centre_long_objects = bool(centre_long_objects)
         if max_opening_m is not None and not max_opening_m > 0:
             raise ValueError(f'max_opening_m must be > 0 or None, got {max_opening_m}')
         self.max_opening_m = None if max_opening_m is None else float(max_opening_m)
@@ -437,7 +441,14 @@ class GeoLanGPredictor:
             if np.isfinite(z) and z > 0:
                 # 2% short of the stroke: the fitted centre's depth may differ a little from this one
                 limit_px = 0.98 * self.max_opening_m * min(intrinsics.fx, intrinsics.fy) / z
-        return fit_opening_to_mask(rect, mask, max_opening_px=limit_px)
+        fitted = fit_opening_to_mask(rect, mask, max_opening_px=limit_px)
+        if not self.centre_long_objects:
+            return fitted
+        centred = centre_on_long_axis(fitted, mask)
+        if centred is fitted:
+            return fitted
+        # The object's width at the new centre may differ: fit the opening again there.
+        return fit_opening_to_mask(centred, mask, max_opening_px=limit_px)
 
     def warmup(self, size: tuple[int, int] = (480, 640)) -> float:
         """Run one dummy query (first-call allocations, lazy imports); returns its wall time in ms."""

@@ -12,6 +12,7 @@ from geolang_core.data.letterbox import letterbox_affine
 from geolang_core.data.targets import grasp_target_maps, letterbox_targets
 from geolang_core.grasp import (
     GraspRect,
+    centre_on_long_axis,
     decode_from_outputs,
     decode_grasps,
     find_peaks,
@@ -186,3 +187,23 @@ def test_an_opening_too_wide_for_the_gripper_turns_to_the_short_side():
     assert full.angle_rad == pytest.approx(np.pi / 2) and full.w == pytest.approx(25.0)
     # The object fits on no side: the widened rectangle comes back, for the gripper check to refuse.
     assert fit_opening_to_mask(along, mask, max_opening_px=15.0).w == pytest.approx(200.0)
+
+
+def test_centre_on_long_axis_slides_a_stick_grasp_to_its_middle():
+    mask = np.zeros((100, 200), bool)
+    mask[45:55, 20:180] = True  # a 160 x 10 px stick along u, centred at u = 99.5
+    near_end = GraspRect(160.0, 52.0, 20.0, 10.0, np.pi / 2)  # closing across the stick (along v)
+    centred = centre_on_long_axis(near_end, mask)
+    assert centred.cx == pytest.approx(99.5) and centred.cy == pytest.approx(52.0)  # across: unchanged
+    assert (centred.w, centred.h, centred.angle_rad) == (near_end.w, near_end.h, near_end.angle_rad)
+    # Closing along the long axis (not across it), or a round target: left where it is.
+    along = GraspRect(160.0, 50.0, 20.0, 10.0, 0.0)
+    assert centre_on_long_axis(along, mask) is along
+    disc = np.hypot(*np.mgrid[-50:50, -50:50]) < 30
+    assert centre_on_long_axis(GraspRect(60.0, 50.0, 20.0, 10.0, 0.0), disc).cx == 60.0
+    # A box only 1.5 times longer than wide is not elongated enough at the default of 2.
+    box = np.zeros((100, 200), bool)
+    box[35:65, 55:100] = True
+    assert centre_on_long_axis(GraspRect(90.0, 50.0, 40.0, 10.0, np.pi / 2), box).cx == 90.0
+    with pytest.raises(ValueError, match='elongation'):
+        centre_on_long_axis(near_end, mask, elongation=0.5)

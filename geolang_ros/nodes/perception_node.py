@@ -50,6 +50,7 @@ def build_predictor(params: PerceptionParameters) -> Any:
         'grasp_threshold': params.quality_threshold,
         'top_n': params.top_n,
         'fit_opening': params.fit_grasp_opening,
+        'centre_long_objects': params.centre_long_objects,
         'single_object': params.single_object,
         'max_opening_m': params.gripper_max_opening,
     }
@@ -120,9 +121,8 @@ class PerceptionNode(Node):
         self.overlay_pub = self.create_publisher(Image, '/geolang/overlay', qos.RESULT_QOS)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', qos.STATUS_QOS)
 
-        # One exclusive group per input: each stream's callbacks run in order, and no callback ever
-        # waits for another input's. Colour and depth sharing one group made rclpy retry the waiting
-        # one in a tight loop while the other ran (0.8 of a core under inference load, frames lost).
+        # One exclusive group per input: each stream's callbacks run in order, and none waits for
+        # another input's callback to finish (the executor's pool runs them side by side).
         def own_group() -> MutuallyExclusiveCallbackGroup:
             return MutuallyExclusiveCallbackGroup()
 

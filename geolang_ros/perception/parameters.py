@@ -38,6 +38,9 @@ class PerceptionParameters:
     top_n: int = 5
     # Widen each grasp to clear the predicted target along its closing line, centred on it.
     fit_grasp_opening: bool = True
+    # With fit_grasp_opening: slide a grasp across a long target (a stick, a lying bottle) to the
+    # middle of its long axis, where the object's weight does not twist it out of the fingers.
+    centre_long_objects: bool = True
     # A query names one object: keep only the predicted mask's strongest connected component.
     single_object: bool = True
     # The gripper's largest opening (m; the Nova 2 driver's gripper_max_width): a fitted grasp wider
