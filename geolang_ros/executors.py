@@ -48,11 +48,15 @@ class PooledExecutor(MultiThreadedExecutor):
             started.set()
             handler()
 
-        self._executor.submit(run)
+        try:
+            self._executor.submit(run)
+        except RuntimeError:  # the pool was shut down meanwhile
+            return
         self._futures.append(handler)
-        # All pool threads busy (say, blocked service calls): wait for one; shutdown ends the wait.
+        # All pool threads busy (say, blocked service calls): wait for one. A shutdown of this
+        # executor or of its context (Ctrl-C, SIGTERM) ends the wait: queued work may never start.
         while not started.wait(_START_POLL_S):
-            if self._is_shutdown or handler.done():
+            if self._is_shutdown or not self._context.ok() or handler.done():
                 break
         for future in self._futures[:]:
             if future.done():
