@@ -352,6 +352,25 @@ def centre_on_long_axis(
     return replace(rect, cx=float(moved[0]), cy=float(moved[1]))
 
 
+def lies_across_view(points: np.ndarray, elongation: float = 2.0, max_cos: float = 0.5) -> bool:
+    """Whether camera-frame points (N, 3) of a target make a long shape lying across the view.
+
+    The long axis of the points' spread (principal axes differing by at least ``elongation``) must
+    be far from the optical axis (the cosine of the angle at most ``max_cos``): true of a stick or a
+    bottle lying on the table, false of an upright bottle seen at a tilt, whose silhouette is long
+    only because the camera sees its side (sliding that grasp along the silhouette moves it off the
+    top). Fewer than 10 points: False.
+    """
+    points = np.asarray(points, np.float64).reshape(-1, 3)
+    points = points[np.isfinite(points).all(axis=1)]
+    if len(points) < 10:
+        return False
+    spread, axes = np.linalg.eigh(np.cov((points - points.mean(axis=0)).T))
+    if spread[2] < elongation**2 * max(spread[1], 1e-12):
+        return False
+    return abs(float(axes[2, 2])) <= max_cos  # the major axis' z: along the optical axis
+
+
 def _fit_along(
     rect: GraspRect,
     mask: np.ndarray,

@@ -41,7 +41,13 @@ from geolang_core.data.letterbox import (
     warp_depth,
     warp_rgb,
 )
-from geolang_core.grasp import GraspRect, centre_on_long_axis, decode_grasps, fit_opening_to_mask
+from geolang_core.grasp import (
+    GraspRect,
+    centre_on_long_axis,
+    decode_grasps,
+    fit_opening_to_mask,
+    lies_across_view,
+)
 from geolang_core.target_mask import strongest_component
 from geolang_core.transforms import make_transform, rotation_about_z
 
@@ -443,6 +449,11 @@ class GeoLanGPredictor:
                 limit_px = 0.98 * self.max_opening_m * min(intrinsics.fx, intrinsics.fy) / z
         fitted = fit_opening_to_mask(rect, mask, max_opening_px=limit_px)
         if not self.centre_long_objects:
+            return fitted
+        # Only for a long target lying across the view (in 3D): an upright bottle's silhouette is long
+        # too, seen at a tilt, and sliding along it would move the grasp off the bottle's top.
+        v, u = np.nonzero(mask & np.isfinite(depth_m) & (depth_m > 0))
+        if not lies_across_view(intrinsics.backproject(u.astype(float), v.astype(float), depth_m[v, u])):
             return fitted
         centred = centre_on_long_axis(fitted, mask)
         if centred is fitted:

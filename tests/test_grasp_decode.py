@@ -17,6 +17,7 @@ from geolang_core.grasp import (
     decode_grasps,
     find_peaks,
     fit_opening_to_mask,
+    lies_across_view,
     rect_corners,
     rects_from_corners,
     wrap_angle,
@@ -207,3 +208,18 @@ def test_centre_on_long_axis_slides_a_stick_grasp_to_its_middle():
     assert centre_on_long_axis(GraspRect(90.0, 50.0, 40.0, 10.0, np.pi / 2), box).cx == 90.0
     with pytest.raises(ValueError, match='elongation'):
         centre_on_long_axis(near_end, mask, elongation=0.5)
+
+
+def test_lies_across_view_tells_a_lying_stick_from_an_upright_bottle():
+    rng = np.random.default_rng(0)
+    along = np.linspace(-0.09, 0.09, 200)
+    # A stick across the view at 0.4 m, tilted 30 degrees in depth along its length.
+    stick = np.stack([along * np.cos(np.pi / 6), 0.005 * rng.standard_normal(200), 0.4 + along * 0.5], 1)
+    assert lies_across_view(stick)
+    # An upright bottle seen at a tilt: its long axis is within 30 degrees of the optical axis.
+    height = np.linspace(0.0, 0.17, 200)
+    bottle = np.stack([0.01 * rng.standard_normal(200), -height * 0.5, 0.45 - height * np.cos(np.pi / 6)], 1)
+    assert not lies_across_view(bottle)
+    disc = np.stack([0.03 * rng.standard_normal(200), 0.03 * rng.standard_normal(200), np.full(200, 0.4)], 1)
+    assert not lies_across_view(disc)  # round: not elongated
+    assert not lies_across_view(stick[:5])  # too few points
