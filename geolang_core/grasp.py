@@ -338,12 +338,9 @@ def centre_on_long_axis(
     rows, cols = np.nonzero(mask)
     if len(rows) < 10:
         return rect
-    points = np.stack([cols, rows], axis=1).astype(np.float64)
-    centroid = points.mean(axis=0)
-    spread, axes = np.linalg.eigh(np.cov((points - centroid).T))
-    if spread[1] < elongation**2 * max(spread[0], 1e-9):
+    centroid, major = _long_axis(np.stack([cols, rows], axis=1).astype(np.float64), elongation)
+    if major is None:
         return rect
-    major = axes[:, 1]
     closing = np.array([math.cos(rect.angle_rad), -math.sin(rect.angle_rad)])  # image v points down
     if abs(float(closing @ major)) > max_cos:
         return rect
@@ -365,10 +362,18 @@ def lies_across_view(points: np.ndarray, elongation: float = 2.0, max_cos: float
     points = points[np.isfinite(points).all(axis=1)]
     if len(points) < 10:
         return False
-    spread, axes = np.linalg.eigh(np.cov((points - points.mean(axis=0)).T))
-    if spread[2] < elongation**2 * max(spread[1], 1e-12):
-        return False
-    return abs(float(axes[2, 2])) <= max_cos  # the major axis' z: along the optical axis
+    _centroid, major = _long_axis(points, elongation)
+    return major is not None and abs(float(major[2])) <= max_cos  # major z: along the optical axis
+
+
+def _long_axis(points: np.ndarray, elongation: float) -> tuple[np.ndarray, np.ndarray | None]:
+    """(centroid, unit major axis) of points (N, D); the axis is None unless the spread along it is
+    at least ``elongation`` times that along the next axis (standard deviations)."""
+    centroid = points.mean(axis=0)
+    spread, axes = np.linalg.eigh(np.cov((points - centroid).T))
+    if spread[-1] < elongation**2 * max(spread[-2], 1e-12):
+        return centroid, None
+    return centroid, axes[:, -1]
 
 
 def _fit_along(

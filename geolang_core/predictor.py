@@ -439,7 +439,12 @@ class GeoLanGPredictor:
         self._lock = threading.Lock()
 
     def _fit_opening(
-        self, rect: GraspRect, mask: np.ndarray, depth_m: np.ndarray, intrinsics: CameraIntrinsics
+        self,
+        rect: GraspRect,
+        mask: np.ndarray,
+        depth_m: np.ndarray,
+        intrinsics: CameraIntrinsics,
+        centre_on_axis: bool,
     ) -> GraspRect:
         limit_px = None
         if self.max_opening_m is not None:
@@ -448,12 +453,7 @@ class GeoLanGPredictor:
                 # 2% short of the stroke: the fitted centre's depth may differ a little from this one
                 limit_px = 0.98 * self.max_opening_m * min(intrinsics.fx, intrinsics.fy) / z
         fitted = fit_opening_to_mask(rect, mask, max_opening_px=limit_px)
-        if not self.centre_long_objects:
-            return fitted
-        # Only for a long target lying across the view (in 3D): an upright bottle's silhouette is long
-        # too, seen at a tilt, and sliding along it would move the grasp off the bottle's top.
-        v, u = np.nonzero(mask & np.isfinite(depth_m) & (depth_m > 0))
-        if not lies_across_view(intrinsics.backproject(u.astype(float), v.astype(float), depth_m[v, u])):
+        if not centre_on_axis:
             return fitted
         centred = centre_on_long_axis(fitted, mask)
         if centred is fitted:
@@ -532,7 +532,11 @@ class GeoLanGPredictor:
             )
             mask = prob > self.mask_threshold
             if self.fit_opening:
-                rects = [self._fit_opening(r, mask, depth_m, intrinsics) for r in rects]
+                # Once per frame: only a long target lying across the view (in 3D) gets its grasps
+                # slid to the middle; an upright bottle's silhouette is long too, seen at a tilt, and
+                # sliding along it would move the grasp off the bottle's top.
+                centre_on_axis = self.centre_long_objects and _lies_across_view(mask, depth_m, intrinsics)
+                rects = [self._fit_opening(r, mask, depth_m, intrinsics, centre_on_axis) for r in rects]
             grasps = [grasp_from_rect(r, depth_m, intrinsics, mask, self.depth_radius) for r in rects]
             grasps.sort(key=lambda g: not g.valid)  # stable: quality order within valid / invalid
             t4 = time.perf_counter()
@@ -551,6 +555,12 @@ class GeoLanGPredictor:
         _judge(prediction)
         prediction.timings_ms['total'] = (time.perf_counter() - t_start) * 1e3
         return prediction
+
+
+def _lies_across_view(mask: np.ndarray, depth_m: np.ndarray, intrinsics: CameraIntrinsics) -> bool:
+    """``geolang_core.grasp.lies_across_view`` of the target's camera-frame points."""
+    v, u = np.nonzero(mask & np.isfinite(depth_m) & (depth_m > 0))
+    return lies_across_view(intrinsics.backproject(u.astype(float), v.astype(float), depth_m[v, u]))
 
 
 def _judge(p: Prediction) -> None:

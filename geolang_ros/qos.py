@@ -33,10 +33,9 @@ STATUS_QOS = RELIABLE_QOS
 
 def image_qos(depth: int) -> QoSProfile:
     """Sensor-data QoS with a history of ``depth`` frames (the subscriber side's burst buffer)."""
-    profile = QoSProfile(
+    return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=int(depth),
         reliability=IMAGE_QOS.reliability,
         durability=IMAGE_QOS.durability,
     )
-    return profile
