@@ -81,6 +81,10 @@ class Recorder:
             self.counts[topic] = 0
             self.node.get_logger().info(f'recording {topic} ({msgtype})')
 
+    def has_all_wanted(self) -> bool:
+        """True once every named topic is subscribed (always false when recording every topic)."""
+        return bool(self.wanted) and all(t in self.subscriptions for t in self.wanted)
+
     def _qos_for(self, topic: str):
         from rclpy.qos import QoSProfile, ReliabilityPolicy
 
@@ -126,7 +130,8 @@ def run(args: argparse.Namespace) -> int:
                 break
             if now >= next_discovery:
                 recorder.discover()
-                next_discovery = now + 1.0
+                # Look often until every named topic is found: a topic found a second late loses frames.
+                next_discovery = now + (1.0 if recorder.has_all_wanted() else 0.1)
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass  # Ctrl-C / SIGTERM: a normal stop

@@ -20,7 +20,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--topics', nargs='+', choices=topics.OUTPUT_TOPICS, help='publish only these')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
     parser.add_argument(
-        '--wait-for-subscribers', type=int, default=0, metavar='N', help='wait for N subscribers'
+        '--wait-for-subscribers',
+        type=int,
+        default=0,
+        metavar='N',
+        help='wait for N subscribers on the colour, depth and colour camera_info topics',
     )
 
 

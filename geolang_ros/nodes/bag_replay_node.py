@@ -4,8 +4,11 @@ Parameters: ``bag`` (path, required), ``rate`` (1.0; <= 0 = as fast as possible)
 ``clock`` (false: publish rosgraph_msgs/Clock on /clock), ``restamp`` (true: headers get the publish time,
 so perception's max-frame-age accepts them), ``topics`` (output topics to publish; empty = all four),
 ``progress`` (true: tqdm on stderr), ``wait_for_subscribers`` (0: start at once; N: wait up to
-``wait_timeout_s`` for N subscribers on the colour topic), ``qos_depth`` (10, reliable: a best-effort
+``wait_timeout_s`` for N subscribers on each of the colour image, aligned depth image and colour
+camera_info topics, the three an RGB-D consumer reads), ``qos_depth`` (10, reliable: a best-effort
 subscriber still matches).
+When the replay ends it waits (up to 2 s) until reliable subscribers have acknowledged every message, so the
+last frame is not lost to the shutdown.
 """
 
 from __future__ import annotations
@@ -121,13 +124,34 @@ class BagReplayNode(Node):
         msg.clock.sec, msg.clock.nanosec = divmod(int(stamp_ns), 1_000_000_000)
         self._clock_pub.publish(msg)
 
+    def _waiting_topics(self) -> list[str]:
+        # Depth camera_info is left out: consumers of aligned depth read the colour intrinsics.
+        needed = [t for t in (topics.COLOR_IMAGE, topics.DEPTH_IMAGE, topics.COLOR_INFO) if t in self._pubs]
+        return [t for t in needed if self._pubs[t].get_subscription_count() < self.wait_for_subscribers]
+
     def _wait_for_subscribers(self) -> None:
-        first = next(iter(self._pubs.values()))
+        # Every topic counts: a subscriber discovers topics one by one, and one matched topic does not
+        # mean the others are (a recorder that had only the colour topic lost the first depth frame).
         deadline = time.monotonic() + self.wait_timeout_s
-        while first.get_subscription_count() < self.wait_for_subscribers and time.monotonic() < deadline:
+        while (missing := self._waiting_topics()) and time.monotonic() < deadline:
             if self._stop.wait(0.05):
                 return
-        time.sleep(0.2)  # let the match settle on the other topics too
+        if missing:
+            self.get_logger().warning(
+                f'starting after {self.wait_timeout_s:.1f} s with fewer than {self.wait_for_subscribers} '
+                f'subscriber(s) on {missing}'
+            )
+        else:
+            time.sleep(0.2)  # the subscriber side finishes its match a moment after the publisher sees it
+
+    def _flush(self, timeout_s: float = 2.0) -> None:
+        from rclpy.duration import Duration
+
+        for pub in self._pubs.values():
+            try:
+                pub.wait_for_all_acked(Duration(seconds=timeout_s))
+            except Exception:  # a publisher torn down mid-shutdown has nothing left to flush
+                return
 
     def _run(self) -> None:
         try:
@@ -160,6 +184,7 @@ class BagReplayNode(Node):
         finally:
             self.recording.close()
             if self.context.ok():
+                self._flush()
                 self.context.try_shutdown()  # ends spin: a finished replay ends the process
 
     def destroy_node(self) -> None:

@@ -115,6 +115,38 @@ def test_in_process_replay_reaches_a_best_effort_subscriber(sdk259_db3: Path, rc
     assert set(np.unique(mm)) <= {0, 420, 500}  # D405 0.0001 m units -> mm, aligned to colour
 
 
+def test_replay_waits_for_every_topic_a_consumer_reads(
+    sdk255_bag: Path, rclpy_context, ros_env, python_exe
+) -> None:
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import CameraInfo, Image
+
+    node = __import__('rclpy').create_node('late_depth_subscriber', context=rclpy_context)
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    got: dict[str, list] = {t: [] for t in TOPIC_TYPES}
+    node.create_subscription(Image, topics.COLOR_IMAGE, got[topics.COLOR_IMAGE].append, qos)
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(node)
+    replay = _geolang(
+        python_exe, 'replay', str(sdk255_bag), '--wait-for-subscribers', '1', '--no-progress', env=ros_env
+    )
+    try:
+        # The colour subscriber is there from the start; depth and camera_info come 2 s later, as a
+        # recorder that finds topics one discovery round apart does. No frame may be sent before that.
+        _spin_until(executor, lambda: False, 2.0)
+        node.create_subscription(Image, topics.DEPTH_IMAGE, got[topics.DEPTH_IMAGE].append, qos)
+        node.create_subscription(CameraInfo, topics.COLOR_INFO, got[topics.COLOR_INFO].append, qos)
+        _spin_until(executor, lambda: len(got[topics.DEPTH_IMAGE]) >= 3 and replay.poll() is not None, 30.0)
+        assert replay.wait(timeout=20) == 0, replay.stdout.read()
+    finally:
+        replay.kill() if replay.poll() is None else None
+        executor.shutdown()
+        node.destroy_node()
+    counts = {t: len(got[t]) for t in (topics.COLOR_IMAGE, topics.DEPTH_IMAGE, topics.COLOR_INFO)}
+    assert counts == dict.fromkeys(counts, 3)
+
+
 def test_record_round_trip(sdk255_bag: Path, tmp_path: Path, ros_env, python_exe) -> None:
     out = tmp_path / 'recorded'
     recorder = _geolang(

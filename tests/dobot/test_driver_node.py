@@ -51,8 +51,18 @@ class Harness:
         self.executor = MultiThreadedExecutor(num_threads=4, context=context)
         self.executor.add_node(self.driver)
         self.executor.add_node(self.helper)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.closing = False
+        self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except Exception:
+            # rclpy may trip over its own destroyed guard condition while shutting down; only an
+            # exception before close() is the test's business.
+            if not self.closing:
+                raise
 
     def wait(self, condition, timeout: float = 10.0, what: str = 'condition') -> None:
         deadline = time.monotonic() + timeout
@@ -61,7 +71,9 @@ class Harness:
             time.sleep(0.02)
 
     def close(self) -> None:
+        self.closing = True
         self.executor.shutdown(timeout_sec=2.0)
+        self.thread.join(timeout=2.0)
         self.driver.destroy_node()
         self.helper.destroy_node()
 
