@@ -15,6 +15,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from .appearance_prior import prior_weights_identity
 from .build import build_model
 from .config import GeoLanGConfig
 from .text_encoder import text_weights_identity
@@ -22,6 +23,7 @@ from .text_encoder import text_weights_identity
 FORMAT = 'geolang-checkpoint'
 FORMAT_VERSION = 1
 TEXT_PREFIX = 'text.bert.'
+PRIOR_PREFIX = 'prior.net.'  # the frozen MobileNetV2 of an appearance prior comes from its package
 
 
 def checkpoint_paths(path: str | os.PathLike) -> tuple[Path, Path]:
@@ -36,7 +38,7 @@ def stored_state_dict(model: nn.Module) -> dict[str, torch.Tensor]:
     state = model.state_dict()
     if not model.text.stores_bert_weights:
         state = {k: v for k, v in state.items() if not k.startswith(TEXT_PREFIX)}
-    return state
+    return {k: v for k, v in state.items() if not k.startswith(PRIOR_PREFIX)}
 
 
 def save_checkpoint(model: nn.Module, path: str | os.PathLike, extra: dict[str, Any] | None = None) -> Path:
@@ -56,6 +58,7 @@ def save_checkpoint(model: nn.Module, path: str | os.PathLike, extra: dict[str, 
             'stored_in_checkpoint': text.stores_bert_weights,
             'expects': text_weights_identity(text.model_dir) if text.pretrained else {'random_init': True},
         },
+        'appearance_prior': prior_weights_identity() if model.prior is not None else None,
         'num_tensors': len(state),
         'num_parameters': sum(v.numel() for v in state.values()),
         'extra': extra or {},
@@ -90,6 +93,18 @@ def _check_text_weights(model: nn.Module, meta: dict[str, Any], where: Path) -> 
         )
 
 
+def _check_prior_weights(model: nn.Module, meta: dict[str, Any], where: Path) -> None:
+    expects = meta.get('appearance_prior')
+    if model.prior is None or not expects:
+        return
+    have = prior_weights_identity()
+    if have['sha256'] != expects['sha256']:
+        raise ValueError(
+            f'{where} expects appearance-prior weights {expects} but the installed ones are {have}; '
+            'install the matching package version'
+        )
+
+
 def load_checkpoint(
     path: str | os.PathLike, map_location: str | torch.device = 'cpu', check_text_weights: bool = True
 ) -> nn.Module:
@@ -104,6 +119,7 @@ def load_checkpoint(
     model = build_model(GeoLanGConfig.from_dict(meta['config']))
     if check_text_weights:
         _check_text_weights(model, meta, meta_path)
+        _check_prior_weights(model, meta, meta_path)
     state = load_file(str(weights_path), device='cpu')
     expected = stored_state_dict(model)
     missing = sorted(set(expected) - set(state))

@@ -38,6 +38,9 @@ class BackboneConfig:
     ssm_ratio: float = 1.0
     mlp_ratio: float = 2.0
     drop_path: float = 0.0
+    # '' or 'mobilenet_v2': frozen ImageNet features added to the stride-8/16/32 stages
+    # (appearance_prior.py; no CLIP-pretrained VMamba can be had offline).
+    appearance_prior: str = ''
 
 
 @dataclass
@@ -111,6 +114,9 @@ class GeoLanGConfig:
             raise ValueError(f'input_size must be a multiple of 32 (stride 32); got {self.input_size}')
         if self.backbone.kind not in ('vmamba', 'resnet'):
             raise ValueError(f"backbone.kind must be 'vmamba' or 'resnet'; got {self.backbone.kind!r}")
+        prior = self.backbone.appearance_prior
+        if prior not in ('', 'mobilenet_v2'):
+            raise ValueError(f"backbone.appearance_prior must be '' or 'mobilenet_v2'; got {prior!r}")
         if len(self.backbone.dims) != 4 or len(self.backbone.depths) != 4:
             raise ValueError('backbone.dims and backbone.depths need 4 entries (strides 4, 8, 16, 32)')
         if min(self.backbone.depths[1:]) < 1:

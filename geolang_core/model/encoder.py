@@ -3,7 +3,8 @@
 An encoder is a stem followed by four stages at strides 4, 8, 16 and 32; each stage downsamples at
 its start and then runs its blocks. Only strides 8, 16 and 32 are returned (the paper leaves out the
 stride-4 level), together with every block output of those stages for ADCI. ``refine(i, x)`` lets
-the caller insert a module after stage ``i`` (DGGM); what it returns feeds the next stage.
+the caller insert a module after stage ``i`` (DGGM); what it returns feeds the next stage. ``prior``
+(three maps at strides 8, 16, 32, e.g. from ``AppearancePrior``) is added to those stages' outputs first.
 """
 
 from __future__ import annotations
@@ -34,12 +35,19 @@ class StagedEncoder(nn.Module):
     dims: list[int]
 
     def forward(
-        self, x: torch.Tensor, refine: Callable[[int, torch.Tensor], torch.Tensor] | None = None
+        self,
+        x: torch.Tensor,
+        refine: Callable[[int, torch.Tensor], torch.Tensor] | None = None,
+        prior: list[torch.Tensor] | None = None,
     ) -> EncoderOutput:
         x = self.stem(x)
         maps, blocks, strides = [], [], []
         for index, stage in enumerate(self.stages):
             x, outputs = stage(x)
+            if prior is not None and index in RETAINED_STAGES:
+                # Added where the stage ends: DGGM, the next stage and ADCI's last block see it.
+                x = x + prior[index - RETAINED_STAGES[0]]
+                outputs = [*outputs[:-1], x]
             if refine is not None and index in RETAINED_STAGES:
                 x = refine(index, x)
             if index in RETAINED_STAGES:

@@ -20,6 +20,7 @@ import torch
 from torch import nn
 
 from .adci import ADCI
+from .appearance_prior import AppearancePrior
 from .config import GeoLanGConfig
 from .decoder import VisionLanguageDecoder
 from .dggm import DGGM, patch_depth
@@ -47,6 +48,7 @@ class GeoLanG(nn.Module):
         head = config.head
         self.encoder = build_encoder(config)
         dims = self.encoder.out_dims
+        self.prior = AppearancePrior(dims) if config.backbone.appearance_prior else None
         strides = [STAGE_STRIDES[i] for i in RETAINED_STAGES]
         g = config.dggm
         self.dggm = None
@@ -126,7 +128,8 @@ class GeoLanG(nn.Module):
             def refine(index: int, x: torch.Tensor) -> torch.Tensor:
                 return self.dggm[index - RETAINED_STAGES[0]](x, *grids[index])
 
-        features = self.encoder(rgb, refine)
+        prior = self.prior(rgb) if self.prior is not None else None
+        features = self.encoder(rgb, refine, prior)
         visual = self.adci(features.blocks)  # C_v at stride 16
         maps = features.maps
         if image_index is not None:
