@@ -43,7 +43,16 @@ def test_the_prior_starts_as_the_plain_model_and_stays_frozen(texts):
     missing, unexpected = with_prior.load_state_dict(plain.state_dict(), strict=False)
     assert not unexpected and missing and all(k.startswith('prior.') for k in missing)
     a, b = _run(plain, plain_config, texts), _run(with_prior, prior_config, texts)
-    assert all(torch.equal(a[k], b[k]) for k in TASKS)  # zero-initialised projections add nothing yet
+    # Zero-initialised projections add nothing yet. Not bit-equal: ADCI then reads the stage's last
+    # block as a contiguous tensor instead of a permuted view, and kernels may sum in another order.
+    worst = max(float((a[k] - b[k]).abs().max()) for k in TASKS)
+    assert all(torch.allclose(a[k], b[k], rtol=1e-5, atol=1e-5) for k in TASKS), worst
+    with torch.no_grad():
+        with_prior.prior.proj[1].weight.fill_(0.05)
+    c = _run(with_prior, prior_config, texts)
+    assert not all(torch.allclose(a[k], c[k], rtol=1e-3, atol=1e-3) for k in TASKS)  # a used prior shows
+    with torch.no_grad():
+        with_prior.prior.proj[1].weight.zero_()
 
     with_prior.train()
     assert not with_prior.prior.net.training  # ImageNet batch-norm statistics are kept
