@@ -1,4 +1,4 @@
-"""Fixtures shared by the ROS tests: one responder node for the session."""
+"""Fixtures shared by the ROS tests: one responder node per test module."""
 
 from __future__ import annotations
 
@@ -10,9 +10,11 @@ import pytest
 from ros_processes import RESPONDER, start_process, stop_process
 
 
-@pytest.fixture(scope='session')
+@pytest.fixture(scope='module')
 def responder(ros_env, python_exe):
-    """One responder node for the session (answers /grasp_query and /geolang/query_grasp)."""
+    """One responder node per module (answers /grasp_query and /geolang/query_grasp). Not per session:
+    it would outlive tests/ros and answer the queries of any test run after it on the same domain
+    (``pytest tests/ros tests/perception`` got 15 failures that way: two results per query, 6x4 masks)."""
     process, reader = start_process([python_exe, str(RESPONDER)], ros_env)
     try:
         reader.wait_for('responder ready', timeout=20)
