@@ -146,13 +146,17 @@ def test_a_grasp_pose_runs_the_pick_with_the_expected_commands(graph):
             and np.allclose(h.received['joints'][-1].position, np.radians((0, 0, -90, 0, 90, 0)), atol=1e-6)
         )
     )
+    # joint_states and tool_pose come from the same feedback packet but are separate messages: the
+    # last tool pose seen may still be the one before home (CI saw 0.342, -0.169, 0.372). Wait for it.
+    home_tool = (0.34501, -0.1175, 0.41539)
+
+    def tool_at_home() -> bool:
+        pose = h.received['pose'][-1].pose.position if h.received['pose'] else None
+        return pose is not None and np.allclose((pose.x, pose.y, pose.z), home_tool, atol=1e-4)
+
+    h.wait(tool_at_home, what='tool pose at home')
     pose = h.received['pose'][-1]
     assert pose.header.frame_id == 'base_link'
-    assert np.allclose(
-        (pose.pose.position.x, pose.pose.position.y, pose.pose.position.z),
-        (0.34501, -0.1175, 0.41539),
-        atol=1e-4,
-    )
     # tool z points down at home: the quaternion is a half turn about a horizontal axis
     assert abs(pose.pose.orientation.w) < 1e-3
 
