@@ -11,12 +11,12 @@ import pytest
 from geolang_msgs.msg import PickStatus, RobotStatus
 from geolang_msgs.srv import ExecuteGrasp
 from geometry_msgs.msg import PoseStamped
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from geolang_ros.dobot.simulator import ControllerSimulator
+from geolang_ros.executors import PooledExecutor
 from geolang_ros.nodes.dobot_driver_node import DobotDriverNode
 
 
@@ -48,7 +48,7 @@ class Harness:
             ('status', '/dobot/status', RobotStatus),
         ):
             self.helper.create_subscription(msg_type, topic, self.received[key].append, 10)
-        self.executor = MultiThreadedExecutor(num_threads=4, context=context)
+        self.executor = PooledExecutor(num_threads=4, context=context)
         self.executor.add_node(self.driver)
         self.executor.add_node(self.helper)
         self.closing = False
