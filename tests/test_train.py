@@ -107,6 +107,18 @@ def test_image_groups_with_bf16_train_and_count_image_batches(dataset_root, tmp_
         train(load_config(SMOKE, data=str(dataset_root), out=str(tmp_path / 'x'), images_per_batch=50))
 
 
+def test_bf16_auto_follows_native_cpu_support(monkeypatch, dataset_root):
+    from geolang_core.train import config as train_config
+
+    for native in (True, False):
+        monkeypatch.setattr(train_config, 'cpu_has_native_bf16', lambda native=native: native)
+        assert train_config.resolve_bf16('auto') is native
+        assert train_config.resolve_bf16(True) is True and train_config.resolve_bf16(False) is False
+    assert load_config(SMOKE, data=str(dataset_root), bf16='auto').bf16 == 'auto'
+    with pytest.raises(ValueError, match="bf16 must be true, false or 'auto'"):
+        load_config(SMOKE, data=str(dataset_root), bf16='yes').validate()
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(('127.0.0.1', 0))

@@ -21,7 +21,7 @@ epochs: 1000          # the time budget ends the run first
 batch_size: 8         # validation batches
 images_per_batch: 3
 max_per_image: 4
-bf16: true
+bf16: auto            # bfloat16 autocast where the CPU has AMX or AVX512-BF16, else fp32
 lr: 3.0e-4
 backbone_lr_mult: 1.0
 milestones: [0.8]

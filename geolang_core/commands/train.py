@@ -37,6 +37,7 @@ def parse_override(text: str) -> tuple[str, object]:
 # Options that map one-to-one onto TrainConfig fields.
 CONFIG_OPTIONS = (
     *('data', 'version', 'preset', 'out', 'epochs', 'steps', 'batch_size', 'lr', 'backbone_lr_mult'),
+    'text_lr_mult',
     *('milestones', 'gamma', 'seed', 'resume', 'val_every', 'val_limit', 'train_limit', 'workers'),
     *('threads', 'device', 'time_budget_min', 'augment', 'amp', 'log_every'),
 )
@@ -55,6 +56,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--batch-size', type=int, help='samples per process and step (default 8)')
     parser.add_argument('--lr', type=parse_number, help="Adam learning rate (default the paper's 10**-4.5)")
     parser.add_argument('--backbone-lr-mult', type=float, help='lr multiplier of the image backbone (0.1)')
+    parser.add_argument(
+        '--text-lr-mult', type=float, help='lr multiplier of fine-tuned BERT layers (0.1; text.train_layers)'
+    )
     parser.add_argument(
         '--milestones', type=float, nargs='+', help='lr ×gamma at these epochs (>=1) or run fractions (<1)'
     )

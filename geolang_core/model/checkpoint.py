@@ -1,8 +1,9 @@
 """Checkpoints: ``name.safetensors`` (weights) + ``name.json`` (config, text-encoder identity, extra).
 
 No pickles. A frozen pretrained text encoder is not stored: the JSON names the package, version
-and sha256 of the weights it expects, and loading checks the installed ones match. Loading is
-strict: missing or unexpected keys, or a shape mismatch, raise an error that names them.
+and sha256 of the weights it expects, and loading checks the installed ones match. With
+``text.train_layers`` only the fine-tuned top layers are stored; the rest still come from the package.
+Loading is strict: missing or unexpected keys, or a shape mismatch, raise an error that names them.
 """
 
 from __future__ import annotations
@@ -34,10 +35,14 @@ def checkpoint_paths(path: str | os.PathLike) -> tuple[Path, Path]:
 
 
 def stored_state_dict(model: nn.Module) -> dict[str, torch.Tensor]:
-    """The state dict a checkpoint holds: without a frozen pretrained BERT (it comes from its folder)."""
-    state = model.state_dict()
-    if not model.text.stores_bert_weights:
-        state = {k: v for k, v in state.items() if not k.startswith(TEXT_PREFIX)}
+    """The state dict a checkpoint holds: without a frozen pretrained BERT (it comes from its folder)
+    except for its fine-tuned top layers, and without an appearance prior's frozen network."""
+    text = model.text
+    state = {
+        k: v
+        for k, v in model.state_dict().items()
+        if not k.startswith(TEXT_PREFIX) or text.stores_bert_key(k[len(TEXT_PREFIX) :])
+    }
     return {k: v for k, v in state.items() if not k.startswith(PRIOR_PREFIX)}
 
 
@@ -56,6 +61,7 @@ def save_checkpoint(model: nn.Module, path: str | os.PathLike, extra: dict[str, 
         'config': config.to_dict(),
         'text_encoder': {
             'stored_in_checkpoint': text.stores_bert_weights,
+            'fine_tuned_layers': [p.rstrip('.') for p in text.tuned_prefixes],
             'expects': text_weights_identity(text.model_dir) if text.pretrained else {'random_init': True},
         },
         'appearance_prior': prior_weights_identity() if model.prior is not None else None,

@@ -72,12 +72,16 @@ class TextConfig:
 
     ``random_init`` (a BertConfig dict) builds a randomly initialised BERT instead of loading weights
     (tests); the tokenizer still comes from ``tokenizer_dir`` or ``model_dir``/the package.
+
+    ``train_layers`` > 0 with ``freeze`` fine-tunes only the top N transformer layers: the rest stay
+    the package's weights, and checkpoints store just those N layers (about 7 MB each for MiniLM).
     """
 
     model_dir: str | None = None
     tokenizer_dir: str | None = None
     freeze: bool = True
     random_init: dict[str, Any] | None = None
+    train_layers: int = 0
 
 
 @dataclass
@@ -137,6 +141,8 @@ class GeoLanGConfig:
             raise ValueError('head.fpn_out needs 3 entries and head.projector_dims 2')
         if self.head.vis_dim % self.head.decoder_heads:
             raise ValueError(f'head.vis_dim {self.head.vis_dim} not divisible by decoder_heads')
+        if self.text.train_layers < 0:
+            raise ValueError(f'text.train_layers must be >= 0; got {self.text.train_layers}')
         if self.max_tokens < 3:
             raise ValueError(f'max_tokens must be >= 3 ([CLS] word [SEP]); got {self.max_tokens}')
 

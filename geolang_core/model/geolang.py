@@ -79,6 +79,7 @@ class GeoLanG(nn.Module):
             tokenizer_dir=t.tokenizer_dir,
             freeze=t.freeze,
             random_init=t.random_init,
+            train_layers=t.train_layers,
         )
         self.neck = FPNNeck(dims, head.fpn_out, head.word_dim, head.vis_dim, a.channels)
         self.decoder = VisionLanguageDecoder(
@@ -139,10 +140,13 @@ class GeoLanG(nn.Module):
         return self.projector(fused, sentence)
 
     def parameter_groups(self) -> dict[str, list[nn.Parameter]]:
-        """Trainable parameters split as CROG does: 'backbone' (lr x 0.1 there) and 'head'."""
+        """Trainable parameters split as CROG does: 'backbone' (lr x 0.1 there), 'text' (the BERT
+        layers being fine-tuned, also at a reduced lr) and 'head' (the rest, projections included)."""
         backbone_ids = {id(p) for p in self.encoder.parameters()}
-        groups: dict[str, list[nn.Parameter]] = {'backbone': [], 'head': []}
+        text_ids = {id(p) for p in self.text.bert.parameters()}
+        groups: dict[str, list[nn.Parameter]] = {'backbone': [], 'text': [], 'head': []}
         for p in self.parameters():
             if p.requires_grad:
-                groups['backbone' if id(p) in backbone_ids else 'head'].append(p)
+                name = 'backbone' if id(p) in backbone_ids else 'text' if id(p) in text_ids else 'head'
+                groups[name].append(p)
         return groups

@@ -2,8 +2,13 @@
 
 The visual branch upsamples C_c twice (stride 16 -> 4) and a 1x1 conv makes five feature maps,
 one per task (mask, quality, sin 2θ, cos 2θ, width). The sentence state C_s is turned into one
-dynamic 3x3 kernel and bias per sample, shared by the five tasks (as in CROG), and applied as a
-per-sample grouped convolution.
+dynamic 3x3 kernel and bias per sample, shared by the five tasks (as in CROG).
+
+CROG applies the kernel as a per-sample grouped convolution over the five 1x1-conv maps. Here the
+1x1 conv and the dynamic kernel are folded into one batched matmul per kernel offset, followed by a
+sum of shifted maps: the same function (``grouped_reference`` checks it) without materialising the
+five-task maps. Grouped convolutions are slow on CPUs (oneDNN): on a 2-core AVX2 CPU the grouped
+conv and the 1x1 conv were 0.30 s of a 1.0 s training step (3 images, 12 expressions).
 """
 
 from __future__ import annotations
@@ -32,6 +37,29 @@ class MultiTaskProjector(nn.Module):
         self.txt = nn.Linear(word_dim, out * kernel * kernel + 1)
 
     def forward(self, vis: torch.Tensor, sentence: torch.Tensor) -> dict[str, torch.Tensor]:
+        z = self.vis[:-1](vis)  # (B, C, H, W): the maps before the five-task 1x1 conv
+        task_conv = self.vis[-1]
+        batch, channels, height, width = z.shape
+        n_tasks, k = len(TASKS), self.kernel
+        params = self.txt(sentence)
+        kernel = params[:, :-1].reshape(batch, channels, k * k)  # W[b, c, offset]
+        task_w = task_conv.weight.reshape(n_tasks, channels, channels).to(kernel.dtype)  # P[t, c, c']
+        task_b = task_conv.bias.reshape(n_tasks, channels).to(kernel.dtype)
+        # Per (sample, task, offset): V = sum_c W[b, c, o] P[t, c, :], and the 1x1 bias through W.
+        fused_w = torch.einsum('bco,tcd->btod', kernel, task_w).reshape(batch, n_tasks * k * k, channels)
+        fused_b = torch.einsum('bco,tc->bto', kernel, task_b).reshape(batch, n_tasks * k * k, 1)
+        taps = torch.baddbmm(fused_b, fused_w, z.reshape(batch, channels, height * width))
+        # Zero padding as the convolution's, then sum each offset's map shifted into place.
+        taps = F.pad(taps.view(batch, n_tasks * k * k, height, width), (k // 2,) * 4)
+        taps = taps.view(batch, n_tasks, k * k, height + 2 * (k // 2), width + 2 * (k // 2))
+        maps = params[:, -1:, None, None].to(taps.dtype)
+        for dy in range(k):
+            for dx in range(k):
+                maps = maps + taps[:, :, dy * k + dx, dy : dy + height, dx : dx + width]
+        return {task: maps[:, i : i + 1] for i, task in enumerate(TASKS)}
+
+    def grouped_reference(self, vis: torch.Tensor, sentence: torch.Tensor) -> dict[str, torch.Tensor]:
+        """CROG's formulation (1x1 conv, then a per-sample grouped convolution), for tests."""
         x = self.vis(vis)
         batch, _, height, width = x.shape
         n_tasks = len(TASKS)

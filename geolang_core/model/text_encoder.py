@@ -99,6 +99,7 @@ class TextEncoder(nn.Module):
         tokenizer_dir: str | None = None,
         freeze: bool = True,
         random_init: dict[str, Any] | None = None,
+        train_layers: int = 0,
     ) -> None:
         super().__init__()
         os.environ.setdefault('HF_HUB_OFFLINE', '1')
@@ -115,9 +116,20 @@ class TextEncoder(nn.Module):
         hidden = self.bert.config.hidden_size
         self.word_proj = nn.Linear(hidden, word_out)
         self.state_proj = nn.Sequential(nn.Linear(hidden, state_out, bias=False), nn.LayerNorm(state_out))
+        n_layers = self.bert.config.num_hidden_layers
+        if not 0 <= train_layers <= n_layers:
+            raise ValueError(f'text.train_layers must be in 0..{n_layers} (BERT layers); got {train_layers}')
+        # Fine-tuned top layers (with freeze): the lower layers and embeddings stay the package's.
+        self.train_layers = train_layers if freeze else 0
+        self.tuned_prefixes = tuple(
+            f'encoder.layer.{i}.' for i in range(n_layers - self.train_layers, n_layers)
+        )
         if freeze:
             self.bert.requires_grad_(False)
-            self.bert.eval()
+            for name, param in self.bert.named_parameters():
+                if name.startswith(self.tuned_prefixes):
+                    param.requires_grad_(True)
+            self.bert.eval()  # no dropout, tuned layers included: the frozen features stay exact
 
     def train(self, mode: bool = True) -> TextEncoder:
         super().train(mode)
@@ -127,8 +139,17 @@ class TextEncoder(nn.Module):
 
     @property
     def stores_bert_weights(self) -> bool:
-        """False when the BERT weights come unchanged from a folder (frozen, pretrained)."""
+        """False when the BERT weights come from a folder (frozen, pretrained), except for the
+        fine-tuned top layers (see ``stores_bert_key``)."""
         return not (self.freeze and self.pretrained)
+
+    def stores_bert_key(self, key: str) -> bool:
+        """Whether a checkpoint holds the BERT state-dict entry ``key`` (relative to ``bert.``)."""
+        return self.stores_bert_weights or key.startswith(self.tuned_prefixes)
+
+    @property
+    def trains_bert(self) -> bool:
+        return not self.freeze or self.train_layers > 0
 
     def tokenize(self, texts: list[str]) -> dict[str, Any]:
         """Pad/truncate to ``max_tokens``; ``truncated[i]`` says whether text i lost tokens."""
@@ -165,7 +186,8 @@ class TextEncoder(nn.Module):
             )
         if input_ids.shape[1] > self.max_tokens:
             raise ValueError(f'{input_ids.shape[1]} tokens given; this model takes at most {self.max_tokens}')
-        with torch.set_grad_enabled(torch.is_grad_enabled() and not self.freeze):
+        # Autograd records only from the first tuned layer on, so frozen layers cost no backward.
+        with torch.set_grad_enabled(torch.is_grad_enabled() and self.trains_bert):
             hidden = self.bert(input_ids=input_ids, attention_mask=attention_mask).last_hidden_state
         keep = attention_mask.to(hidden.dtype).unsqueeze(-1)
         sentence = (hidden * keep).sum(1) / keep.sum(1).clamp_min(1.0)

@@ -37,6 +37,7 @@ class TrainConfig:
     max_per_image: int = 4
     lr: float = PAPER_LR
     backbone_lr_mult: float = 0.1
+    text_lr_mult: float = 0.1  # fine-tuned BERT layers (text.train_layers or text.freeze false)
     weight_decay: float = 0.0
     milestones: list[float] = field(default_factory=lambda: [35])
     gamma: float = 0.1
@@ -48,7 +49,9 @@ class TrainConfig:
     workers: int = 2
     device: str = 'cpu'
     amp: bool = False  # CUDA only
-    bf16: bool = False  # CPU only: bfloat16 autocast
+    # CPU only: bfloat16 autocast. 'auto': only where the CPU has native bf16 (AMX or AVX512-BF16);
+    # elsewhere it is emulated and slower than fp32 (12 s against 1 s a step on a 2-core AVX2 EPYC).
+    bf16: bool | str = False
     sync_bn: bool = True  # CUDA DDP only (SyncBatchNorm has no CPU kernel)
     time_budget_min: float = 0.0  # > 0: stop (and save) before this much wall time has passed
     augment: bool = False  # light photometric jitter; never flips (it would break left/right expressions)
@@ -73,17 +76,31 @@ class TrainConfig:
                 raise ValueError(f'train: {name} must be >= 0, got {getattr(self, name)}')
         if not (math.isfinite(self.lr) and self.lr > 0):
             raise ValueError(f'train: lr must be a positive number, got {self.lr}')
-        if self.backbone_lr_mult < 0 or self.gamma <= 0:
-            raise ValueError('train: backbone_lr_mult must be >= 0 and gamma > 0')
+        if self.backbone_lr_mult < 0 or self.text_lr_mult < 0 or self.gamma <= 0:
+            raise ValueError('train: backbone_lr_mult and text_lr_mult must be >= 0 and gamma > 0')
         if any(m <= 0 for m in self.milestones):
             raise ValueError(f'train: milestones must be positive, got {self.milestones}')
         if self.device not in ('cpu', 'cuda') and not self.device.startswith('cuda:'):
             raise ValueError(f'train: device must be cpu or cuda, got {self.device!r}')
+        if self.bf16 not in (True, False, 'auto'):
+            raise ValueError(f"train: bf16 must be true, false or 'auto', got {self.bf16!r}")
         if self.time_budget_min < 0:
             raise ValueError('train: time_budget_min must be >= 0')
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+
+def cpu_has_native_bf16() -> bool:
+    """AMX or AVX512-BF16: where bfloat16 autocast is faster than fp32 on the CPU."""
+    import torch
+
+    return bool(torch.cpu._is_amx_tile_supported() or torch.cpu._is_avx512_bf16_supported())
+
+
+def resolve_bf16(bf16: bool | str) -> bool:
+    """``bf16`` as a bool: 'auto' follows :func:`cpu_has_native_bf16`."""
+    return cpu_has_native_bf16() if bf16 == 'auto' else bool(bf16)
 
 
 def load_config(path: str | Path | None = None, **overrides: Any) -> TrainConfig:

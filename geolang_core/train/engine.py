@@ -32,7 +32,7 @@ from tqdm import tqdm
 from geolang_core.data import OCIDVLGDataset, collate
 from geolang_core.data.grouping import ImageGroups, collate_groups
 from geolang_core.evaluate import evaluate_model
-from geolang_core.train.config import TrainConfig
+from geolang_core.train.config import TrainConfig, cpu_has_native_bf16, resolve_bf16
 from geolang_core.train.distributed import (
     DistInfo,
     any_across,
@@ -109,6 +109,16 @@ class Trainer:
         else:
             self.device = torch.device('cpu')
         seed_everything(config.seed + info.rank)
+        self.bf16 = self.device.type == 'cpu' and resolve_bf16(config.bf16)
+        if info.is_main and self.device.type == 'cpu':
+            native = cpu_has_native_bf16()
+            if config.bf16 is True and not native:
+                tqdm.write(
+                    '[train] bf16 is on but this CPU has no AMX or AVX512-BF16: autocast is emulated and '
+                    'much slower than fp32 here (set bf16: auto or false)'
+                )
+            elif config.bf16 == 'auto':
+                tqdm.write(f'[train] bf16 auto: {"on (native bf16)" if native else "off (no native bf16)"}')
         self.state = self._load_state() if config.resume else None
         self.model = self._build_model()
         self.core = self.model  # the unwrapped module (tokenize, config, checkpoints)
@@ -151,7 +161,9 @@ class Trainer:
                 device_ids=[self.device.index] if self.device.type == 'cuda' else None,
                 find_unused_parameters=True,  # ablations switch modules off
             )
-        self.optimizer = build_optimizer(self.core, config.lr, config.backbone_lr_mult, config.weight_decay)
+        self.optimizer = build_optimizer(
+            self.core, config.lr, config.backbone_lr_mult, config.weight_decay, config.text_lr_mult
+        )
         from geolang_core.model import GeoLanGLoss
 
         self.criterion = GeoLanGLoss(**config.loss)
@@ -318,7 +330,7 @@ class Trainer:
         # exist; the loss is computed in fp32 either way.
         if self.device.type == 'cuda':
             return torch.autocast('cuda', enabled=self.scaler.is_enabled())
-        return torch.autocast('cpu', dtype=torch.bfloat16, enabled=self.config.bf16)
+        return torch.autocast('cpu', dtype=torch.bfloat16, enabled=self.bf16)
 
     def _set_lr(self) -> None:
         epoch_progress = self.step / max(self.steps_per_epoch, 1)

@@ -1,4 +1,4 @@
-"""Optimiser and learning-rate schedule: Adam with a backbone multiplier, and a multi-step decay.
+"""Optimiser and learning-rate schedule: Adam with backbone and text multipliers, and a multi-step decay.
 
 The step schedule is computed from the run's progress rather than kept as scheduler state, so a resumed
 run and a time-budgeted run follow the same rule: lr = base · mult · gamma^(milestones passed).
@@ -16,12 +16,13 @@ BACKBONE_PREFIXES = ('backbone.', 'encoder.', 'image_encoder.', 'visual.')
 
 
 def split_parameters(model: nn.Module) -> dict[str, list[nn.Parameter]]:
-    """Trainable parameters as {'backbone': [...], 'head': [...]} (the model's own split when it has one)."""
+    """Trainable parameters as {'backbone', 'text', 'head': [...]} (the model's own split when it has
+    one; otherwise by name, with no 'text' group)."""
     own = getattr(model, 'parameter_groups', None)
     if callable(own):
         groups = own()
-        return {'backbone': list(groups.get('backbone', [])), 'head': list(groups.get('head', []))}
-    groups: dict[str, list[nn.Parameter]] = {'backbone': [], 'head': []}
+        return {name: list(groups.get(name, [])) for name in ('backbone', 'text', 'head')}
+    groups: dict[str, list[nn.Parameter]] = {'backbone': [], 'text': [], 'head': []}
     for name, param in model.named_parameters():
         if param.requires_grad:
             is_backbone = name.startswith(BACKBONE_PREFIXES) and 'positional_embedding' not in name
@@ -30,13 +31,18 @@ def split_parameters(model: nn.Module) -> dict[str, list[nn.Parameter]]:
 
 
 def build_optimizer(
-    model: nn.Module, lr: float, backbone_lr_mult: float, weight_decay: float = 0.0
+    model: nn.Module,
+    lr: float,
+    backbone_lr_mult: float,
+    weight_decay: float = 0.0,
+    text_lr_mult: float = 0.1,
 ) -> torch.optim.Adam:
-    """Adam over two groups, ``head`` (lr) and ``backbone`` (lr × mult); frozen parameters are left out."""
+    """Adam over up to three groups: ``head`` (lr), ``backbone`` (lr × backbone_lr_mult) and ``text``
+    (fine-tuned BERT layers, lr × text_lr_mult); frozen parameters are left out."""
     split = split_parameters(model)
     groups = [
         {'params': split[name], 'name': name, 'lr_mult': mult, 'lr': lr * mult}
-        for name, mult in (('head', 1.0), ('backbone', backbone_lr_mult))
+        for name, mult in (('head', 1.0), ('backbone', backbone_lr_mult), ('text', text_lr_mult))
         if split[name]
     ]
     if not groups:
