@@ -132,10 +132,7 @@ class GeoLanG(nn.Module):
         prior = self.prior(rgb) if self.prior is not None else None
         features = self.encoder(rgb, refine, prior)
         visual = self.adci(features.blocks)  # C_v at stride 16
-        maps = features.maps
-        if image_index is not None:
-            maps, visual = [m[image_index] for m in maps], visual[image_index]
-        fused = self.neck(maps, visual, sentence)  # C_m
+        fused = self.neck(features.maps, visual, sentence, image_index)  # C_m, per expression
         fused = self.decoder(fused, words, pad_mask)  # C_c
         return self.projector(fused, sentence)
 

@@ -55,14 +55,24 @@ class FPNNeck(nn.Module):
             conv_bn_relu(vis_dim + 2, vis_dim, 3), conv_bn_relu(vis_dim, vis_dim, 3)
         )
 
-    def forward(self, maps: list[torch.Tensor], adci: torch.Tensor, sentence: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self,
+        maps: list[torch.Tensor],
+        adci: torch.Tensor,
+        sentence: torch.Tensor,
+        image_index: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """``maps`` and ``adci`` per image; with ``image_index`` (expression -> image) the projections
+        that do not read the text run once per image and are then shared by its expressions."""
         v8, v16, v32 = maps
+        p32, p16, p8 = self.f32_proj(v32), self.f16_proj(v16), F.avg_pool2d(self.f8_proj(v8), 2)
+        if image_index is not None:
+            p32, p16, p8, adci = p32[image_index], p16[image_index], p8[image_index], adci[image_index]
         state = self.txt_proj(sentence)[:, :, None, None]
-        f32 = self.norm32(self.f32_proj(v32) * state)  # language gate at stride 32
-        up32 = F.interpolate(f32, size=v16.shape[-2:], mode='bilinear', align_corners=False)
-        f16 = self.f16_cat(torch.cat([self.f16_proj(v16), up32, adci], dim=1))
-        f8 = F.avg_pool2d(self.f8_proj(v8), 2)
-        f8 = self.f8_cat(torch.cat([f8, f16], dim=1))
-        q32 = F.interpolate(self.out32(f32), size=v16.shape[-2:], mode='bilinear', align_corners=False)
+        f32 = self.norm32(p32 * state)  # language gate at stride 32
+        up32 = F.interpolate(f32, size=p16.shape[-2:], mode='bilinear', align_corners=False)
+        f16 = self.f16_cat(torch.cat([p16, up32, adci], dim=1))
+        f8 = self.f8_cat(torch.cat([p8, f16], dim=1))
+        q32 = F.interpolate(self.out32(f32), size=p16.shape[-2:], mode='bilinear', align_corners=False)
         fused = self.aggr(torch.cat([self.out8(f8), self.out16(f16), q32], dim=1))
         return self.coordconv(coord_channels(fused))
