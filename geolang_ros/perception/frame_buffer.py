@@ -55,18 +55,21 @@ class FrameBuffer:
             return self._frame
 
     def wait_fresh(self, max_age_s: float, timeout_s: float) -> SyncedFrame | None:
-        """The newest frame at most ``max_age_s`` old, waiting up to ``timeout_s`` for one."""
+        """The newest frame at most ``max_age_s`` old, waiting up to ``timeout_s`` for one.
+
+        A fresh frame synced before any camera_info arrived waits for one as well (a camera sends it
+        beside every frame, so right after start-up it can trail the first pair); at the deadline
+        it is returned without, and decoding then names what is missing."""
         deadline = time.monotonic() + max(0.0, timeout_s)
         with self._cond:
             while True:
                 now = time.monotonic()
                 frame = self._frame
-                if frame is not None and frame.age_s(now) <= max_age_s:
-                    if frame.camera_info is None and self._camera_info is not None:
-                        frame = SyncedFrame(
-                            frame.color, frame.depth, self._camera_info, frame.received_monotonic
-                        )
+                fresh = frame is not None and frame.age_s(now) <= max_age_s
+                if fresh and frame.camera_info is None and self._camera_info is not None:
+                    frame = SyncedFrame(frame.color, frame.depth, self._camera_info, frame.received_monotonic)
+                if fresh and frame.camera_info is not None:
                     return frame
                 if now >= deadline:
-                    return None
+                    return frame if fresh else None
                 self._cond.wait(deadline - now)

@@ -2,7 +2,7 @@
 
 One helper node publishes D405 topics on a timer and records everything the perception node publishes;
 the perception node under test is swapped in and out (one at a time, since they share topic names),
-all spun by one MultiThreadedExecutor on a background thread.
+all spun by one PooledExecutor (what ``run_node`` gives every node) on a background thread.
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geolang_msgs.msg import GraspResult
 from geolang_msgs.srv import QueryGrasp
 from geometry_msgs.msg import PoseStamped
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image
@@ -25,6 +24,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from geolang_ros import qos
+from geolang_ros.executors import PooledExecutor
 from geolang_ros.nodes.perception_node import PerceptionNode
 from geolang_ros.perception.d405_publisher import D405FramePublisher
 from geolang_ros.perception.result_building import pose_from_matrix
@@ -55,7 +55,7 @@ class Graph:
         self.streaming = False
         self.tool_pose: np.ndarray | None = None  # T_base_tool sent with every frame's stamp
         self.helper.create_timer(0.1, self._tick)
-        self.executor = MultiThreadedExecutor(num_threads=4, context=context)
+        self.executor = PooledExecutor(num_threads=4, context=context)
         self.executor.add_node(self.helper)
         self.node: PerceptionNode | None = None
         self._thread = threading.Thread(target=self.executor.spin, daemon=True)

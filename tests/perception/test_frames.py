@@ -33,10 +33,20 @@ def test_buffer_waits_for_a_fresh_frame():
     buffer = FrameBuffer()
     assert buffer.wait_fresh(max_age_s=1.0, timeout_s=0.05) is None
     threading.Timer(0.05, buffer.add_pair, args=('c', 'd')).start()
-    frame = buffer.wait_fresh(max_age_s=1.0, timeout_s=2.0)
-    assert frame is not None and (frame.color, frame.depth) == ('c', 'd')
+    frame = buffer.wait_fresh(max_age_s=1.0, timeout_s=0.5)  # no camera_info: at the deadline
+    assert frame is not None and (frame.color, frame.depth) == ('c', 'd') and frame.camera_info is None
     time.sleep(0.06)
     assert buffer.wait_fresh(max_age_s=0.05, timeout_s=0.0) is None  # now too old
+
+
+def test_a_fresh_frame_waits_for_the_first_camera_info():
+    # Right after start-up the first pair can be synced before camera_info's first message.
+    buffer = FrameBuffer()
+    buffer.add_pair('c', 'd')
+    threading.Timer(0.1, buffer.set_camera_info, args=('info',)).start()
+    started = time.monotonic()
+    frame = buffer.wait_fresh(max_age_s=5.0, timeout_s=5.0)
+    assert frame.camera_info == 'info' and time.monotonic() - started < 2.0
 
 
 def test_buffer_attaches_camera_info_that_arrived_after_the_frame():
