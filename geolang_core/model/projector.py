@@ -6,9 +6,10 @@ dynamic 3x3 kernel and bias per sample, shared by the five tasks (as in CROG).
 
 CROG applies the kernel as a per-sample grouped convolution over the five 1x1-conv maps. Here the
 1x1 conv and the dynamic kernel are folded into one batched matmul per kernel offset, followed by a
-sum of shifted maps: the same function (``grouped_reference`` checks it) without materialising the
-five-task maps. Grouped convolutions are slow on CPUs (oneDNN): on a 2-core AVX2 CPU the grouped
-conv and the 1x1 conv were 0.30 s of a 1.0 s training step (3 images, 12 expressions).
+sum of shifted maps: the same function (tests/model/test_projector.py checks it against CROG's
+form) without materialising the five-task maps. Grouped convolutions are slow on CPUs (oneDNN):
+on a 2-core AVX2 CPU the grouped conv and the 1x1 conv were 0.30 s of a 1.0 s training step
+(3 images, 12 expressions).
 """
 
 from __future__ import annotations
@@ -56,20 +57,4 @@ class MultiTaskProjector(nn.Module):
         for dy in range(k):
             for dx in range(k):
                 maps = maps + taps[:, :, dy * k + dx, dy : dy + height, dx : dx + width]
-        return {task: maps[:, i : i + 1] for i, task in enumerate(TASKS)}
-
-    def grouped_reference(self, vis: torch.Tensor, sentence: torch.Tensor) -> dict[str, torch.Tensor]:
-        """CROG's formulation (1x1 conv, then a per-sample grouped convolution), for tests."""
-        x = self.vis(vis)
-        batch, _, height, width = x.shape
-        n_tasks = len(TASKS)
-        params = self.txt(sentence)
-        weight = params[:, :-1].reshape(batch, 1, self.out_dim, self.kernel, self.kernel)
-        weight = weight.expand(batch, n_tasks, -1, -1, -1).reshape(
-            batch * n_tasks, self.out_dim, self.kernel, self.kernel
-        )
-        bias = params[:, -1:].expand(batch, n_tasks).reshape(-1)
-        x = x.reshape(1, batch * n_tasks * self.out_dim, height, width)
-        maps = F.conv2d(x, weight, bias, padding=self.kernel // 2, groups=batch * n_tasks)
-        maps = maps.view(batch, n_tasks, height, width)
         return {task: maps[:, i : i + 1] for i, task in enumerate(TASKS)}

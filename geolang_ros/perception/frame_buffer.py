@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 from dataclasses import dataclass
@@ -67,7 +68,7 @@ class FrameBuffer:
                 frame = self._frame
                 fresh = frame is not None and frame.age_s(now) <= max_age_s
                 if fresh and frame.camera_info is None and self._camera_info is not None:
-                    frame = SyncedFrame(frame.color, frame.depth, self._camera_info, frame.received_monotonic)
+                    frame = dataclasses.replace(frame, camera_info=self._camera_info)
                 if fresh and frame.camera_info is not None:
                     return frame
                 if now >= deadline:

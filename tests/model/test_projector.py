@@ -4,8 +4,25 @@ from __future__ import annotations
 
 import pytest
 import torch
+import torch.nn.functional as F
 
 from geolang_core.model.projector import TASKS, MultiTaskProjector
+
+
+def grouped_reference(projector: MultiTaskProjector, vis, sentence):
+    """CROG's formulation: the five-task 1x1 conv, then a per-sample grouped convolution."""
+    x = projector.vis(vis)
+    batch, _, height, width = x.shape
+    n_tasks, k, out = len(TASKS), projector.kernel, projector.out_dim
+    params = projector.txt(sentence)
+    weight = params[:, :-1].reshape(batch, 1, out, k, k).expand(batch, n_tasks, -1, -1, -1)
+    bias = params[:, -1:].expand(batch, n_tasks).reshape(-1)
+    x = x.reshape(1, batch * n_tasks * out, height, width)
+    maps = F.conv2d(
+        x, weight.reshape(batch * n_tasks, out, k, k), bias, padding=k // 2, groups=batch * n_tasks
+    )
+    maps = maps.view(batch, n_tasks, height, width)
+    return {task: maps[:, i : i + 1] for i, task in enumerate(TASKS)}
 
 
 @pytest.mark.parametrize('batch', [1, 5])
@@ -17,7 +34,7 @@ def test_the_folded_projector_is_the_grouped_convolution(batch):
             p.normal_(0.0, 0.3)
     vis = torch.randn(batch, 24, 6, 5, requires_grad=True)  # not square: rows and columns differ
     sentence = torch.randn(batch, 12, requires_grad=True)
-    ours, reference = projector(vis, sentence), projector.grouped_reference(vis, sentence)
+    ours, reference = projector(vis, sentence), grouped_reference(projector, vis, sentence)
     assert set(ours) == set(TASKS)
     for task in TASKS:
         assert ours[task].shape == (batch, 1, 24, 20)
@@ -37,6 +54,6 @@ def test_a_border_pixel_sees_zero_padding():
             p.uniform_(0.1, 0.5)
     vis = torch.zeros(1, 4, 2, 2)
     vis[0, :, 0, 0] = 1.0
-    ours, reference = projector(vis, torch.ones(1, 3)), projector.grouped_reference(vis, torch.ones(1, 3))
+    ours, reference = projector(vis, torch.ones(1, 3)), grouped_reference(projector, vis, torch.ones(1, 3))
     for task in TASKS:
         torch.testing.assert_close(ours[task], reference[task], rtol=1e-5, atol=1e-6)
