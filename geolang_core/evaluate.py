@@ -21,6 +21,7 @@ from tqdm import tqdm
 from geolang_core.data import collate
 from geolang_core.data.ocid_vlg import load_rgb, split_image_filename
 from geolang_core.metrics import MASK_THRESHOLD, SegGraspMeter
+from geolang_core.mirror_tta import forward_mirrored
 from geolang_core.overlay import render_overlay, save_png
 from geolang_core.predictor import decode_sample
 
@@ -29,9 +30,14 @@ ROW_TITLES = ('IoU', 'Pr@50', 'Pr@60', 'Pr@70', 'Pr@80', 'Pr@90', 'J@1', 'J@N')
 
 
 def forward_batch(
-    model: torch.nn.Module, batch: dict[str, Any], device: torch.device
+    model: torch.nn.Module, batch: dict[str, Any], device: torch.device, mirror_tta: bool = False
 ) -> dict[str, torch.Tensor]:
-    """Tokenise the batch's sentences and run the model; returns the raw output maps."""
+    """Tokenise the batch's sentences and run the model; returns the raw output maps. ``mirror_tta``
+    averages them with the mirrored frames' answers (``geolang_core.mirror_tta``)."""
+    if mirror_tta:
+        return forward_mirrored(
+            model, batch['rgb'].to(device), batch['depth'].to(device), list(batch['sentence'])
+        )
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')  # truncation of long sentences is expected and counted elsewhere
         tokens = model.tokenize(list(batch['sentence']))
@@ -54,6 +60,7 @@ def evaluate_model(
     crog_compat: bool = False,
     grasps_in_mask: bool = False,
     single_object: bool = False,
+    mirror_tta: bool = False,
     mask_threshold: float = MASK_THRESHOLD,
     grasp_threshold: float = 0.4,
     limit: int = 0,
@@ -89,7 +96,7 @@ def evaluate_model(
     seen = 0
     try:
         for batch in tqdm(loader, desc='eval', unit='batch', disable=not progress, leave=False):
-            outputs = forward_batch(model, batch, device)
+            outputs = forward_batch(model, batch, device, mirror_tta)
             outputs = {k: v.detach().float().cpu() for k, v in outputs.items()}
             for i in range(len(batch['sentence'])):
                 sample_out = {k: v[i] for k, v in outputs.items()}

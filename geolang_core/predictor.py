@@ -48,6 +48,7 @@ from geolang_core.grasp import (
     fit_opening_to_mask,
     lies_across_view,
 )
+from geolang_core.mirror_tta import forward_mirrored
 from geolang_core.target_mask import strongest_component
 from geolang_core.transforms import make_transform, rotation_about_z
 
@@ -397,6 +398,8 @@ class GeoLanGPredictor:
         its long axis (a stick, a lying bottle; ``geolang_core.grasp.centre_on_long_axis``).
       max_opening_m: the gripper's largest opening; a fitted grasp wider than this is turned to the
         perpendicular closing line when that one fits (None: no limit).
+      mirror_tta: also ask on the left-right mirrored frame with left/right swapped in the query, and
+        average both answers (``geolang_core.mirror_tta``); about twice the model time.
       model: an already built model (tests, training); overrides ``checkpoint``.
     """
 
@@ -415,6 +418,7 @@ class GeoLanGPredictor:
         fit_opening: bool = True,
         centre_long_objects: bool = True,
         max_opening_m: float | None = 0.085,
+        mirror_tta: bool = False,
         model: torch.nn.Module | None = None,
     ) -> None:
         if top_n < 1:
@@ -433,6 +437,7 @@ class GeoLanGPredictor:
         self.grasps_in_mask, self.depth_radius = bool(grasps_in_mask), int(depth_radius)
         self.fit_opening, self.single_object = bool(fit_opening), bool(single_object)
         self.centre_long_objects = bool(centre_long_objects)
+        self.mirror_tta = bool(mirror_tta)
         if max_opening_m is not None and not max_opening_m > 0:
             raise ValueError(f'max_opening_m must be > 0 or None, got {max_opening_m}')
         self.max_opening_m = None if max_opening_m is None else float(max_opening_m)
@@ -510,12 +515,17 @@ class GeoLanGPredictor:
             ids, attention, truncated = tokenize_query(self.model, query.strip())
             t2 = time.perf_counter()
             with torch.inference_mode():
-                outputs = self.model(
-                    rgb_t.to(self.device),
-                    depth_t.to(self.device),
-                    ids.to(self.device),
-                    attention.to(self.device),
-                )
+                if self.mirror_tta:
+                    outputs = forward_mirrored(
+                        self.model, rgb_t.to(self.device), depth_t.to(self.device), [query.strip()]
+                    )
+                else:
+                    outputs = self.model(
+                        rgb_t.to(self.device),
+                        depth_t.to(self.device),
+                        ids.to(self.device),
+                        attention.to(self.device),
+                    )
             outputs = {k: v[0].detach().float().cpu() for k, v in outputs.items()}
             t3 = time.perf_counter()
             prob, rects = decode_sample(

@@ -36,6 +36,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action='store_true',
         help="keep the mask's strongest connected component only (as the predictor)",
     )
+    parser.add_argument(
+        '--mirror-tta',
+        action='store_true',
+        help='also ask on the mirrored frame with left/right swapped and average (2x the compute)',
+    )
     parser.add_argument('--overlays', type=int, default=0, metavar='K', help='save K overlay PNGs')
     parser.add_argument('--overlay-dir', default='eval_overlays', help='folder for the overlays')
     parser.add_argument('--json', action='store_true', help='print one JSON object as the last line')
@@ -70,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
         crog_compat=args.crog_compat,
         grasps_in_mask=args.grasps_in_mask,
         single_object=args.single_object,
+        mirror_tta=args.mirror_tta,
         limit=args.limit,
         overlays=args.overlays,
         overlay_dir=args.overlay_dir,

@@ -30,6 +30,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--top-n', type=int, default=5, help='grasps to return')
     parser.add_argument('--mask-threshold', type=float, default=0.35)
     parser.add_argument('--grasp-threshold', type=float, default=0.4)
+    parser.add_argument(
+        '--mirror-tta',
+        action='store_true',
+        help='also ask on the mirrored frame with left/right swapped and average (2x the model time)',
+    )
     parser.add_argument('--out', help='write an overlay PNG here')
     parser.add_argument('--json', action='store_true', help='print one JSON object as the last line')
 
@@ -68,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
             top_n=args.top_n,
             mask_threshold=args.mask_threshold,
             grasp_threshold=args.grasp_threshold,
+            mirror_tta=args.mirror_tta,
         )
         prediction = predictor.predict(rgb, depth, intrinsics, args.query, depth_scale=args.depth_scale)
     except (FileNotFoundError, ValueError) as err:

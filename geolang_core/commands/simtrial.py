@@ -29,6 +29,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument('--gt-grasps', action='store_true', help='oracle: annotated grasps and true masks')
     parser.add_argument('--device', default='cpu', help='cpu or cuda')
+    parser.add_argument(
+        '--mirror-tta',
+        action='store_true',
+        help='the predictor also asks on the mirrored frame with left/right swapped and averages',
+    )
     parser.add_argument('--strip', help='write a PNG strip (before, overlay, after lift) here')
     parser.add_argument('--strip-trials', type=int, default=3, help='trials per setting in the strip')
     parser.add_argument('--records', help='write one JSON line per trial here')
@@ -54,7 +59,9 @@ def run(args: argparse.Namespace) -> int:
 
         try:
             # The simulated gripper's stroke, so a fitted grasp wider than it turns to the short side.
-            predictor = GeoLanGPredictor(args.checkpoint, args.device, max_opening_m=GRIPPER.max_opening)
+            predictor = GeoLanGPredictor(
+                args.checkpoint, args.device, max_opening_m=GRIPPER.max_opening, mirror_tta=args.mirror_tta
+            )
         except (FileNotFoundError, ValueError) as err:
             print(f'geolang simtrial: {err}', file=sys.stderr)
             return 2

@@ -43,6 +43,9 @@ class PerceptionParameters:
     centre_long_objects: bool = True
     # A query names one object: keep only the predicted mask's strongest connected component.
     single_object: bool = True
+    # Also ask the model on the left-right mirrored frame, with left/right swapped in the query, and
+    # average both answers (geolang_core.mirror_tta): about twice the model time per query.
+    mirror_tta: bool = False
     # The gripper's largest opening (m; the Nova 2 driver's gripper_max_width): a fitted grasp wider
     # than this is turned to the perpendicular closing line when that one fits.
     gripper_max_opening: float = 0.085
