@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing as mp
 import os
+import signal
 import threading
 import time
 import traceback
@@ -35,6 +36,9 @@ def _serve(
     conn: Connection, checkpoint: str | None, device: str, threads: int, nice: int, kwargs: dict
 ) -> None:
     """Child main loop: build the predictor, then answer ('predict' | 'warmup' | 'stop') requests."""
+    # Ctrl-C reaches the whole process group; stopping is the parent's job ('stop', or the pipe
+    # closing when it exits), so the child neither dies mid-answer nor prints a KeyboardInterrupt.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         if nice > 0:
             os.nice(nice)  # before torch starts its thread pool, which inherits it

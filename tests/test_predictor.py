@@ -345,11 +345,17 @@ def test_child_process_predictor_names_a_missing_checkpoint(tmp_path):
         PredictorProcess(tmp_path / 'nothing.safetensors')
 
 
-def test_child_process_predictor_runs_at_the_asked_niceness(tiny_checkpoint):
+def test_child_process_predictor_runs_at_the_asked_niceness_and_ignores_ctrl_c(tiny_checkpoint):
     from geolang_core.predictor_process import PredictorProcess
 
     own = os.getpriority(os.PRIO_PROCESS, 0)
     with PredictorProcess(tiny_checkpoint, threads=1, nice=7) as remote:
         assert os.getpriority(os.PRIO_PROCESS, remote.pid) == min(own + 7, 19)
+        # Ctrl-C to the process group is the parent's to handle: the child keeps serving.
+        os.kill(remote.pid, signal.SIGINT)
+        time.sleep(0.3)
+        rgb, depth = _frame()
+        assert remote.predict(rgb, depth, K, 'the blue bowl').query == 'the blue bowl'
+        assert remote.restarts == 0
     with pytest.raises(ValueError, match='nice'):
         PredictorProcess(tiny_checkpoint, nice=25)

@@ -157,6 +157,7 @@ class PerceptionNode(Node):
         self.get_logger().info(
             f'ready: colour {p.color_topic}, depth {p.depth_topic}, camera_info {p.camera_info_topic}, '
             f'queries {p.query_topic}; calibration {mode}; '
+            + ('mirror test-time augmentation on; ' if p.mirror_tta else '')
             + (
                 f'inference in child process {self.predictor.pid}'
                 if getattr(self.predictor, 'pid', None)
