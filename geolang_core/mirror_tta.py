@@ -35,9 +35,10 @@ def mirror_query(query: str) -> str:
     return _SIDE_WORD.sub(swap, query)
 
 
-def unmirror_maps(outputs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    """Maps predicted on a mirrored frame, put back into the original frame (flip the width axis;
-    sin 2θ changes sign). Keys other than the five maps are returned unchanged."""
+def mirror_maps(outputs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """The maps of the left-right mirrored frame: the width axis flipped, sin 2θ's sign changed. A
+    mirror is its own inverse, so this also puts a mirrored frame's answer back into the original
+    frame (and mirrors training targets). Keys other than the five maps are returned unchanged."""
     back = dict(outputs)
     for key in MAP_KEYS:
         if key in back:
@@ -83,5 +84,5 @@ def forward_mirrored(
     )
     n = len(texts)
     direct = {k: v[:n] for k, v in outputs.items()}
-    mirrored = unmirror_maps({k: v[n:] for k, v in outputs.items()})
+    mirrored = mirror_maps({k: v[n:] for k, v in outputs.items()})
     return average_maps(direct, mirrored)

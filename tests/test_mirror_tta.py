@@ -16,7 +16,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from geolang_core.camera import CameraIntrinsics
-from geolang_core.mirror_tta import forward_mirrored, mirror_query, unmirror_maps
+from geolang_core.mirror_tta import forward_mirrored, mirror_maps, mirror_query
 from geolang_core.predictor import GeoLanGPredictor
 
 sys.path.insert(0, str(Path(__file__).parent / 'data'))
@@ -43,16 +43,16 @@ def test_mirror_query_swaps_whole_side_words_only(query, mirrored):
     assert mirror_query(mirrored) == query
 
 
-def test_unmirror_flips_every_map_and_negates_sin():
+def test_mirror_maps_flips_every_map_and_negates_sin():
     g = torch.Generator().manual_seed(0)
     maps = {k: torch.randn(2, 1, 4, 6, generator=g) for k in ('mask', 'quality', 'sin', 'cos', 'width')}
     maps['extra'] = torch.arange(3.0)
-    back = unmirror_maps(maps)
+    back = mirror_maps(maps)
     torch.testing.assert_close(back['mask'][..., 0], maps['mask'][..., -1])
     torch.testing.assert_close(back['sin'], -maps['sin'].flip(-1))
     torch.testing.assert_close(back['cos'], maps['cos'].flip(-1))
     assert back['extra'] is maps['extra']
-    twice = unmirror_maps(back)
+    twice = mirror_maps(back)
     for k in maps:
         torch.testing.assert_close(twice[k], maps[k])
 

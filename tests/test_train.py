@@ -105,6 +105,11 @@ def test_image_groups_with_bf16_train_and_count_image_batches(dataset_root, tmp_
     assert all(r['loss'] > 0 for r in history['train'])
     with pytest.raises(ValueError, match='image groups cannot fill'):
         train(load_config(SMOKE, data=str(dataset_root), out=str(tmp_path / 'x'), images_per_batch=50))
+    # Mirrored image groups (every one, here) train as well.
+    mirrored = load_config(
+        SMOKE, data=str(dataset_root), out=str(tmp_path / 'm'), images_per_batch=1, mirror=1.0
+    )
+    assert train(mirrored)['steps'] == 2
 
 
 def test_bf16_auto_follows_native_cpu_support(monkeypatch, dataset_root):
@@ -189,3 +194,7 @@ def test_config_and_cli_parsing_errors_name_the_problem(tmp_path):
         load_config(SMOKE, data=str(tmp_path / 'nowhere')).validate()
     with pytest.raises(ValueError, match='batch_size'):
         load_config(SMOKE, data=str(tmp_path), batch_size=0).validate()
+    with pytest.raises(ValueError, match='mirror needs image-group'):
+        load_config(SMOKE, data=str(tmp_path), images_per_batch=0, mirror=0.5).validate()
+    with pytest.raises(ValueError, match='probability'):
+        load_config(SMOKE, data=str(tmp_path), mirror=2.0).validate()

@@ -39,7 +39,7 @@ CONFIG_OPTIONS = (
     *('data', 'version', 'preset', 'out', 'epochs', 'steps', 'batch_size', 'lr', 'backbone_lr_mult'),
     'text_lr_mult',
     *('milestones', 'gamma', 'seed', 'resume', 'val_every', 'val_limit', 'train_limit', 'workers'),
-    *('threads', 'device', 'time_budget_min', 'augment', 'amp', 'log_every'),
+    *('threads', 'device', 'time_budget_min', 'augment', 'mirror', 'amp', 'log_every'),
 )
 
 
@@ -76,6 +76,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         '--time-budget', type=float, dest='time_budget_min', help='minutes; stop and save in time'
     )
     parser.add_argument('--augment', action='store_true', default=None, help='light photometric/zoom jitter')
+    parser.add_argument(
+        '--mirror',
+        type=float,
+        metavar='P',
+        help='mirror each image group left-right with probability P, left/right swapped in its sentences',
+    )
     parser.add_argument('--amp', action='store_true', default=None, help='mixed precision (CUDA only)')
     parser.add_argument(
         '--set',

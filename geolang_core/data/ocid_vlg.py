@@ -37,6 +37,7 @@ from geolang_core.data.letterbox import (
 )
 from geolang_core.data.targets import DEFAULT_WIDTH_FACTOR, grasp_target_maps, letterbox_targets
 from geolang_core.grasp import rects_from_corners
+from geolang_core.mirror_tta import mirror_maps, mirror_query
 
 VERSIONS = ('multiple', 'unique', 'novel-instances', 'novel-classes')
 SPLITS = ('train', 'val', 'test')
@@ -151,6 +152,9 @@ class OCIDVLGDataset(Dataset):
       augment: mild photometric jitter (brightness/contrast; no hue, which would break colour words)
         and a small zoom/shift of the letterbox (no flips, which would swap left/right). ``affine`` and
         ``inverse`` include the jitter, so decoding stays exact.
+      mirror: the probability that a training group (``load_group``) is mirrored left-right: image,
+        depth, masks and grasp targets flipped (sin 2θ negated) and left/right swapped in its
+        sentences (``geolang_core.mirror_tta``). Independent of ``augment``; 0 = never.
       width_factor: F of the width target (CROG: 100). sigma: target smoothing (3).
 
     Each sample is a dict:
@@ -171,6 +175,7 @@ class OCIDVLGDataset(Dataset):
         max_items: int | None = None,
         augment: bool = False,
         *,
+        mirror: float = 0.0,
         width_factor: float = DEFAULT_WIDTH_FACTOR,
         sigma: float = 3.0,
     ) -> None:
@@ -184,6 +189,9 @@ class OCIDVLGDataset(Dataset):
         self.version, self.split = version, split
         self.input_size = int(input_size)
         self.augment = augment
+        if not 0.0 <= float(mirror) <= 1.0:
+            raise ValueError(f'mirror is a probability in [0, 1], got {mirror}')
+        self.mirror = float(mirror)
         self.width_factor, self.sigma = float(width_factor), float(sigma)
         refer_dir = self.root / 'refer' / version
         items = read_expressions(refer_dir / f'{split}_expressions.json')
@@ -222,13 +230,17 @@ class OCIDVLGDataset(Dataset):
         rgb, depth, ids = load_rgbd(self.root, filenames.pop())
         view = self._view(rgb, depth)
         samples = [self._sample(i, ids, view, full=False) for i in indices]
-        return {
+        group = {
             'rgb': view['rgb'],
             'depth': view['depth'],
             'mask': torch.stack([s['mask'] for s in samples]),
             'targets': {k: torch.stack([s['targets'][k] for s in samples]) for k in samples[0]['targets']},
             'sentence': [s['sentence'] for s in samples],
         }
+        # torch's RNG, as the jitter: reproducible from the seed, per data-loader worker.
+        if self.mirror > 0 and float(torch.rand(())) < self.mirror:
+            group = mirror_group(group)
+        return group
 
     def _view(self, rgb: np.ndarray, depth: np.ndarray) -> dict[str, Any]:
         """The letterboxed (and, when training, jittered) model input of one image, and its affine."""
@@ -316,3 +328,16 @@ def _jitter_photometric(
         mean = rgb.reshape(-1, 3).mean(axis=0)
     out = (rgb.astype(np.float32) - mean) * contrast + mean + brightness
     return np.clip(out, 0, 255).astype(np.uint8)
+
+
+def mirror_group(group: dict[str, Any]) -> dict[str, Any]:
+    """A training group (``load_group``'s dict) mirrored left-right, with its sentences' left/right
+    words swapped so that each still names its object."""
+    maps = mirror_maps({'mask': group['mask'], **group['targets']})
+    return {
+        'rgb': group['rgb'].flip(-1),
+        'depth': group['depth'].flip(-1),
+        'mask': maps['mask'],
+        'targets': {k: maps[k] for k in group['targets']},
+        'sentence': [mirror_query(s) for s in group['sentence']],
+    }

@@ -54,7 +54,10 @@ class TrainConfig:
     bf16: bool | str = False
     sync_bn: bool = True  # CUDA DDP only (SyncBatchNorm has no CPU kernel)
     time_budget_min: float = 0.0  # > 0: stop (and save) before this much wall time has passed
-    augment: bool = False  # light photometric jitter; never flips (it would break left/right expressions)
+    augment: bool = False  # light photometric jitter and zoom; never flips (see mirror)
+    # Probability of mirroring a training image group left-right, left/right words swapped in its
+    # sentences (OCIDVLGDataset(mirror=)); needs images_per_batch (image groups). 0 = never.
+    mirror: float = 0.0
     train_limit: int = 0  # > 0: train on the first N samples only (smoke runs)
     log_every: int = 10
     threads: int = 0  # > 0: torch.set_num_threads per process
@@ -86,6 +89,10 @@ class TrainConfig:
             raise ValueError(f"train: bf16 must be true, false or 'auto', got {self.bf16!r}")
         if self.time_budget_min < 0:
             raise ValueError('train: time_budget_min must be >= 0')
+        if not 0.0 <= self.mirror <= 1.0:
+            raise ValueError(f'train: mirror is a probability in [0, 1], got {self.mirror}')
+        if self.mirror > 0 and not self.images_per_batch:
+            raise ValueError('train: mirror needs image-group batches (images_per_batch >= 1)')
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

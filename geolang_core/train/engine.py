@@ -129,6 +129,7 @@ class Trainer:
             self.core.config.input_size,
             max_items=config.train_limit or None,
             augment=config.augment,
+            mirror=config.mirror,
         )
         self.loader_batch = config.batch_size
         if config.images_per_batch:

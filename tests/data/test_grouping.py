@@ -69,3 +69,21 @@ def test_a_group_must_be_one_image(train):
         train.load_group([0, other])
     with pytest.raises(ValueError, match='at least one'):
         train.load_group([])
+
+
+def test_a_mirrored_group_is_the_group_flipped_with_left_and_right_swapped(train):
+    mirrored_set = OCIDVLGDataset(train.root, 'multiple', 'train', input_size=S, mirror=1.0)
+    indices = ImageGroups(train).groups[0]
+    plain, mirrored = train.load_group(indices), mirrored_set.load_group(indices)
+    assert 'the box on the right' in plain['sentence']  # the fixture's side word, so the swap is tested
+    assert mirrored['sentence'] == [s.replace('right', 'left') for s in plain['sentence']]
+    for key in ('rgb', 'depth', 'mask'):
+        torch.testing.assert_close(mirrored[key], plain[key].flip(-1))
+    assert plain['targets']['sin'].abs().sum() > 0  # so the sign test bites
+    torch.testing.assert_close(mirrored['targets']['sin'], -plain['targets']['sin'].flip(-1))
+    for key in ('quality', 'cos', 'width'):
+        torch.testing.assert_close(mirrored['targets'][key], plain['targets'][key].flip(-1))
+    # Single samples (validation, eval) are never mirrored: their grasps and affine stay exact.
+    torch.testing.assert_close(mirrored_set[indices[0]]['rgb'], train[indices[0]]['rgb'])
+    with pytest.raises(ValueError, match='probability'):
+        OCIDVLGDataset(train.root, 'multiple', 'train', input_size=S, mirror=1.5)
