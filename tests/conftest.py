@@ -118,6 +118,22 @@ def python_exe() -> str:
     return sys.executable
 
 
+@pytest.fixture(scope='session')
+def tiny_checkpoint(tmp_path_factory) -> Path:
+    """A real, untrained geolang-tiny checkpoint with the smoke config's overrides (64 px input)."""
+    import torch
+
+    from geolang_core.model import apply_overrides, build_model, get_preset, save_checkpoint
+    from geolang_core.train.config import read_yaml
+
+    torch.manual_seed(0)
+    overrides = read_yaml(REPO_ROOT / 'configs' / 'train' / 'smoke_tiny.yaml')['model_overrides']
+    return save_checkpoint(
+        build_model(apply_overrides(get_preset('geolang-tiny'), overrides)),
+        tmp_path_factory.mktemp('ckpt') / 'tiny',
+    )
+
+
 @pytest.fixture()
 def rclpy_context():
     """A fresh rclpy Context for one test, shut down afterwards (Jazzy: no `with rclpy.init()`)."""

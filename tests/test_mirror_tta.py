@@ -22,8 +22,6 @@ from geolang_core.predictor import GeoLanGPredictor
 sys.path.insert(0, str(Path(__file__).parent / 'data'))
 from ocid_vlg_fixture import write_ocid_vlg_fixture
 
-REPO = Path(__file__).resolve().parents[1]
-SMOKE = REPO / 'configs' / 'train' / 'smoke_tiny.yaml'
 K = CameraIntrinsics(fx=400.0, fy=400.0, cx=320.0, cy=240.0, width=640, height=480)
 
 
@@ -142,16 +140,6 @@ def test_the_mirror_pass_is_asked_the_swapped_query():
 
 
 # --- a real (tiny, untrained) checkpoint ------------------------------------------------------------
-
-
-@pytest.fixture(scope='module')
-def tiny_checkpoint(tmp_path_factory) -> Path:
-    from geolang_core.model import apply_overrides, build_model, get_preset, save_checkpoint
-    from geolang_core.train.config import read_yaml
-
-    torch.manual_seed(0)
-    model = build_model(apply_overrides(get_preset('geolang-tiny'), read_yaml(SMOKE)['model_overrides']))
-    return save_checkpoint(model, tmp_path_factory.mktemp('ckpt') / 'tiny')
 
 
 def test_predictor_with_mirror_tta_on_a_real_checkpoint(tiny_checkpoint):

@@ -9,7 +9,6 @@ import os
 import signal
 import threading
 import time
-from pathlib import Path
 from types import SimpleNamespace
 
 import cv2
@@ -29,8 +28,6 @@ from geolang_core.predictor import (
     robust_depth,
 )
 
-REPO = Path(__file__).resolve().parents[1]
-SMOKE = REPO / 'configs' / 'train' / 'smoke_tiny.yaml'
 K = CameraIntrinsics(fx=400.0, fy=420.0, cx=320.0, cy=240.0, width=640, height=480)
 
 
@@ -263,16 +260,6 @@ def test_two_threads_share_one_predictor_safely():
 
 
 # --- a real (tiny, untrained) checkpoint ------------------------------------------------------------
-
-
-@pytest.fixture(scope='module')
-def tiny_checkpoint(tmp_path_factory) -> Path:
-    from geolang_core.model import apply_overrides, build_model, get_preset, save_checkpoint
-    from geolang_core.train.config import read_yaml
-
-    torch.manual_seed(0)
-    model = build_model(apply_overrides(get_preset('geolang-tiny'), read_yaml(SMOKE)['model_overrides']))
-    return save_checkpoint(model, tmp_path_factory.mktemp('ckpt') / 'tiny')
 
 
 def test_real_checkpoint_predicts_and_warms_up(tiny_checkpoint):
