@@ -96,6 +96,8 @@ class HeadConfig:
     decoder_ffn: int = 256
     dropout: float = 0.0  # CROG uses 0.1 (paper presets); attention dropout is costly on CPU
     projector_dims: list[int] = field(default_factory=lambda: [64, 32])  # conv widths at strides 8, 4
+    # Per-pixel colour features into the sentence gate and the mask decoding (colour_cue.py)
+    colour_cue: bool = False
 
 
 @dataclass

@@ -21,6 +21,7 @@ from torch import nn
 
 from .adci import ADCI
 from .appearance_prior import AppearancePrior
+from .colour_cue import ColourCue
 from .config import GeoLanGConfig
 from .decoder import VisionLanguageDecoder
 from .dggm import DGGM, patch_depth
@@ -86,6 +87,7 @@ class GeoLanG(nn.Module):
             head.vis_dim, head.decoder_layers, head.decoder_heads, head.decoder_ffn, head.dropout
         )
         self.projector = MultiTaskProjector(head.vis_dim, head.projector_dims, head.word_dim)
+        self.colour = ColourCue(head.fpn_out[2], head.projector_dims[1]) if head.colour_cue else None
 
     def tokenize(self, texts: list[str]) -> dict[str, Any]:
         """dict(input_ids, attention_mask) LongTensors (B, max_tokens) and ``truncated`` list[bool]."""
@@ -132,9 +134,12 @@ class GeoLanG(nn.Module):
         prior = self.prior(rgb) if self.prior is not None else None
         features = self.encoder(rgb, refine, prior)
         visual = self.adci(features.blocks)  # C_v at stride 16
-        fused = self.neck(features.maps, visual, sentence, image_index)  # C_m, per expression
+        colour_gate, colour_mask = self.colour(rgb) if self.colour is not None else (None, None)
+        if colour_mask is not None and image_index is not None:
+            colour_mask = colour_mask[image_index]
+        fused = self.neck(features.maps, visual, sentence, image_index, colour_gate)  # C_m, per expression
         fused = self.decoder(fused, words, pad_mask)  # C_c
-        return self.projector(fused, sentence)
+        return self.projector(fused, sentence, colour_mask)
 
     def parameter_groups(self) -> dict[str, list[nn.Parameter]]:
         """Trainable parameters split as CROG does: 'backbone' (lr x 0.1 there), 'text' (the BERT

@@ -61,11 +61,15 @@ class FPNNeck(nn.Module):
         adci: torch.Tensor,
         sentence: torch.Tensor,
         image_index: torch.Tensor | None = None,
+        colour: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """``maps`` and ``adci`` per image; with ``image_index`` (expression -> image) the projections
-        that do not read the text run once per image and are then shared by its expressions."""
+        that do not read the text run once per image and are then shared by its expressions.
+        ``colour`` (per image, like ``maps``): the colour cue's stride-32 map, added before the gate."""
         v8, v16, v32 = maps
         p32, p16, p8 = self.f32_proj(v32), self.f16_proj(v16), F.avg_pool2d(self.f8_proj(v8), 2)
+        if colour is not None:
+            p32 = p32 + colour
         if image_index is not None:
             p32, p16, p8, adci = p32[image_index], p16[image_index], p8[image_index], adci[image_index]
         state = self.txt_proj(sentence)[:, :, None, None]

@@ -37,8 +37,14 @@ class MultiTaskProjector(nn.Module):
         )
         self.txt = nn.Linear(word_dim, out * kernel * kernel + 1)
 
-    def forward(self, vis: torch.Tensor, sentence: torch.Tensor) -> dict[str, torch.Tensor]:
+    def forward(
+        self, vis: torch.Tensor, sentence: torch.Tensor, colour: torch.Tensor | None = None
+    ) -> dict[str, torch.Tensor]:
+        """``colour`` (B, C, H, W), optional: the colour cue's stride-4 map, added to the maps the
+        sentence kernel reads."""
         z = self.vis[:-1](vis)  # (B, C, H, W): the maps before the five-task 1x1 conv
+        if colour is not None:
+            z = z + colour
         task_conv = self.vis[-1]
         batch, channels, height, width = z.shape
         n_tasks, k = len(TASKS), self.kernel
