@@ -4,8 +4,8 @@
 A mirrored scene with swapped words asks for the same object, so the two passes are two looks at one
 question. Their raw maps are averaged: logits for mask, quality and width; for the angle, a grasp at
 image angle θ in the mirror lies at -θ in the original, so the mirror's sin 2θ changes sign and its
-cos 2θ does not. The model is never trained on mirrored frames (training never flips, see
-``TrainConfig.augment``); this only reads it twice.
+cos 2θ does not. This only reads the model twice; training on mirrored frames is a separate option
+(``TrainConfig.mirror``, which reuses ``mirror_query`` and ``mirror_maps``), off in the shipped recipe.
 """
 
 from __future__ import annotations
