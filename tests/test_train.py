@@ -112,6 +112,38 @@ def test_image_groups_with_bf16_train_and_count_image_batches(dataset_root, tmp_
     assert train(mirrored)['steps'] == 2
 
 
+def test_the_auxiliary_semantic_loss_trains_on_labelled_frames(dataset_root, tmp_path):
+    import shutil
+
+    from ocid_vlg_fixture import IM_A, SEQ_A
+
+    from geolang_core.model import load_checkpoint
+
+    root = tmp_path / 'data'
+    shutil.copytree(dataset_root, root)
+    objects = [
+        {'mask_id': 1, 'category': 'block', 'colour': 'red'},
+        {'mask_id': 3, 'category': 'mug', 'colour': 'blue'},
+    ]
+    (root / SEQ_A / 'meta' / f'{Path(IM_A).stem}.json').write_text(json.dumps({'objects': objects}))
+    smoke = load_config(SMOKE)
+    overrides = {**smoke.model_overrides, 'head.semantic_aux': True}
+    loss = {'semantic_weight': 0.5}
+    out = tmp_path / 'sem'
+    config = load_config(
+        SMOKE, data=str(root), out=str(out), images_per_batch=2, loss=loss, model_overrides=overrides
+    )
+    assert train(config)['steps'] == 2
+    history = json.loads((out / 'history.json').read_text())
+    # Labelled pixels in every batch: a positive cross-entropy, near ln(18) + ln(11) halved at the start.
+    assert all(0.5 < r['parts']['semantic'] < 5.0 for r in history['train'])
+    assert load_checkpoint(out / 'last.safetensors').config.head.semantic_aux
+    with pytest.raises(ValueError, match='needs the semantic head'):
+        load_config(SMOKE, data=str(root), images_per_batch=2, loss=loss).validate()
+    with pytest.raises(ValueError, match='semantic_weight needs image-group'):
+        load_config(SMOKE, data=str(root), loss=loss, model_overrides=overrides).validate()
+
+
 def test_bf16_auto_follows_native_cpu_support(monkeypatch, dataset_root):
     from geolang_core.train import config as train_config
 

@@ -52,7 +52,7 @@ def collate_groups(batch: list[dict[str, Any]]) -> dict[str, Any]:
     if not batch:
         raise ValueError('cannot collate an empty batch')
     counts = [len(group['sentence']) for group in batch]
-    return {
+    collated = {
         'rgb': torch.stack([g['rgb'] for g in batch]),
         'depth': torch.stack([g['depth'] for g in batch]),
         'mask': torch.cat([g['mask'] for g in batch]),
@@ -60,3 +60,9 @@ def collate_groups(batch: list[dict[str, Any]]) -> dict[str, Any]:
         'sentence': [s for g in batch for s in g['sentence']],
         'image_index': torch.repeat_interleave(torch.arange(len(batch)), torch.tensor(counts)),
     }
+    with_labels = sum('semantic' in g for g in batch)
+    if with_labels not in (0, len(batch)):
+        raise ValueError(f'collate_groups: {with_labels} of {len(batch)} groups carry semantic labels')
+    if with_labels:
+        collated['semantic'] = torch.stack([g['semantic'] for g in batch])  # per image
+    return collated

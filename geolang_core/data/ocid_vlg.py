@@ -35,6 +35,7 @@ from geolang_core.data.letterbox import (
     warp_mask,
     warp_rgb,
 )
+from geolang_core.data.semantic import semantic_label_maps
 from geolang_core.data.targets import DEFAULT_WIDTH_FACTOR, grasp_target_maps, letterbox_targets
 from geolang_core.grasp import rects_from_corners
 from geolang_core.mirror_tta import mirror_maps, mirror_query
@@ -44,6 +45,7 @@ SPLITS = ('train', 'val', 'test')
 REQUIRED_FIELDS = ('image_filename', 'question', 'question_index', 'target', 'answer', 'box', 'grasps')
 EXPRESSION_TYPES = ('name', 'attribute', 'location', 'relation', 'mixed')
 # CROG's refer_types.json abbreviates some type names.
+SEMANTIC_STRIDE = 8  # label grid of the auxiliary semantic loss (S/8 cells)
 _TYPE_ALIASES = {'loc': 'location', 'attr': 'attribute', 'rel': 'relation'}
 
 
@@ -155,6 +157,8 @@ class OCIDVLGDataset(Dataset):
       mirror: the probability that a training group (``load_group``) is mirrored left-right: image,
         depth, masks and grasp targets flipped (sin 2θ negated) and left/right swapped in its
         sentences (``geolang_core.mirror_tta``). Independent of ``augment``; 0 = never.
+      semantic: training groups also carry ``semantic`` (2, S/8, S/8) int64 category and colour labels
+        of every object (``geolang_core.data.semantic``; -1 where the frame has no meta sidecar).
       width_factor: F of the width target (CROG: 100). sigma: target smoothing (3).
 
     Each sample is a dict:
@@ -176,6 +180,7 @@ class OCIDVLGDataset(Dataset):
         augment: bool = False,
         *,
         mirror: float = 0.0,
+        semantic: bool = False,
         width_factor: float = DEFAULT_WIDTH_FACTOR,
         sigma: float = 3.0,
     ) -> None:
@@ -192,6 +197,7 @@ class OCIDVLGDataset(Dataset):
         if not 0.0 <= float(mirror) <= 1.0:
             raise ValueError(f'mirror is a probability in [0, 1], got {mirror}')
         self.mirror = float(mirror)
+        self.semantic = bool(semantic)
         self.width_factor, self.sigma = float(width_factor), float(sigma)
         refer_dir = self.root / 'refer' / version
         items = read_expressions(refer_dir / f'{split}_expressions.json')
@@ -230,6 +236,12 @@ class OCIDVLGDataset(Dataset):
         rgb, depth, ids = load_rgbd(self.root, filenames.pop())
         view = self._view(rgb, depth)
         samples = [self._sample(i, ids, view, full=False) for i in indices]
+        semantic = None
+        if self.semantic:
+            labels = semantic_label_maps(
+                ids, self._meta(self.items[indices[0]]), view['affine'], self.input_size, SEMANTIC_STRIDE
+            )
+            semantic = torch.from_numpy(labels)
         group = {
             'rgb': view['rgb'],
             'depth': view['depth'],
@@ -237,6 +249,8 @@ class OCIDVLGDataset(Dataset):
             'targets': {k: torch.stack([s['targets'][k] for s in samples]) for k in samples[0]['targets']},
             'sentence': [s['sentence'] for s in samples],
         }
+        if semantic is not None:
+            group['semantic'] = semantic
         # torch's RNG, as the jitter: reproducible from the seed, per data-loader worker.
         if self.mirror > 0 and float(torch.rand(())) < self.mirror:
             group = mirror_group(group)
@@ -334,10 +348,13 @@ def mirror_group(group: dict[str, Any]) -> dict[str, Any]:
     """A training group (``load_group``'s dict) mirrored left-right, with its sentences' left/right
     words swapped so that each still names its object."""
     maps = mirror_maps({'mask': group['mask'], **group['targets']})
-    return {
+    mirrored = {
         'rgb': group['rgb'].flip(-1),
         'depth': group['depth'].flip(-1),
         'mask': maps['mask'],
         'targets': {k: maps[k] for k in group['targets']},
         'sentence': [mirror_query(s) for s in group['sentence']],
     }
+    if 'semantic' in group:
+        mirrored['semantic'] = group['semantic'].flip(-1)
+    return mirrored

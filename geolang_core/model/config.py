@@ -98,6 +98,9 @@ class HeadConfig:
     projector_dims: list[int] = field(default_factory=lambda: [64, 32])  # conv widths at strides 8, 4
     # Per-pixel colour features into the sentence gate and the mask decoding (colour_cue.py)
     colour_cue: bool = False
+    # Training-only per-pixel category and colour logits on the ADCI embedding (semantic_head.py);
+    # the class counts follow geolang_core.data.semantic's vocabulary
+    semantic_aux: bool = False
 
 
 @dataclass

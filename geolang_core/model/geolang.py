@@ -9,7 +9,9 @@ Call ``model(rgb, depth, input_ids, attention_mask)``:
   expressions (training groups an image's expressions this way; it is cheaper and contrasts them).
 
 Returns a dict of (B, 1, S/4, S/4) maps: ``mask``, ``quality``, ``width`` (logits) and ``sin``,
-``cos`` (raw); see ``loss.py`` for the decoding convention.
+``cos`` (raw); see ``loss.py`` for the decoding convention. In training mode with
+``head.semantic_aux`` it also holds ``semantic_category`` and ``semantic_colour`` logits per *image*
+(B_images, classes, S/16, S/16) for the auxiliary loss.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from .encoder import RETAINED_STAGES, STAGE_STRIDES
 from .neck import FPNNeck
 from .projector import MultiTaskProjector
 from .resnet import ResNetEncoder
+from .semantic_head import SemanticHead
 from .text_encoder import TextEncoder
 from .vmamba import VMambaEncoder
 
@@ -88,6 +91,11 @@ class GeoLanG(nn.Module):
         )
         self.projector = MultiTaskProjector(head.vis_dim, head.projector_dims, head.word_dim)
         self.colour = ColourCue(head.fpn_out[2], head.projector_dims[1]) if head.colour_cue else None
+        self.semantic = None
+        if head.semantic_aux:
+            from geolang_core.data.semantic import SEMANTIC_CATEGORIES, SEMANTIC_COLOURS
+
+            self.semantic = SemanticHead(a.channels, len(SEMANTIC_CATEGORIES), len(SEMANTIC_COLOURS))
 
     def tokenize(self, texts: list[str]) -> dict[str, Any]:
         """dict(input_ids, attention_mask) LongTensors (B, max_tokens) and ``truncated`` list[bool]."""
@@ -139,7 +147,10 @@ class GeoLanG(nn.Module):
             colour_mask = colour_mask[image_index]
         fused = self.neck(features.maps, visual, sentence, image_index, colour_gate)  # C_m, per expression
         fused = self.decoder(fused, words, pad_mask)  # C_c
-        return self.projector(fused, sentence, colour_mask)
+        outputs = self.projector(fused, sentence, colour_mask)
+        if self.semantic is not None and self.training:
+            outputs.update(self.semantic(visual))  # per image (B_images, ...), for the auxiliary loss
+        return outputs
 
     def parameter_groups(self) -> dict[str, list[nn.Parameter]]:
         """Trainable parameters split as CROG does: 'backbone' (lr x 0.1 there), 'text' (the BERT

@@ -52,6 +52,7 @@ class GeoLanGLoss(nn.Module):
         fg_weight: float = 0.5,
         dice_weight: float = 0.0,
         grasp_fg_weight: float = 0.0,
+        semantic_weight: float = 0.0,
     ) -> None:
         super().__init__()
         self.weights = {
@@ -69,6 +70,9 @@ class GeoLanGLoss(nn.Module):
         # regions cover ~1% of the map, so a plain mean barely pulls quality peaks up or teaches the
         # width and angle where they are read out.
         self.grasp_fg_weight = grasp_fg_weight
+        # Optional cross-entropy of the per-pixel category and colour logits (model head.semantic_aux)
+        # against targets['semantic'] (B_images, 2, h, w) long, -1 = ignore (geolang_core.data.semantic).
+        self.semantic_weight = semantic_weight
 
     def forward(
         self, outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]
@@ -100,7 +104,36 @@ class GeoLanGLoss(nn.Module):
         if self.dice_weight > 0:
             parts['dice'] = soft_dice_loss(outputs['mask'], mask_t)
             total = total + self.dice_weight * parts['dice']
+        if self.semantic_weight > 0:
+            parts['semantic'] = semantic_loss(outputs, targets)
+            total = total + self.semantic_weight * parts['semantic']
         return total, parts
+
+
+def semantic_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> torch.Tensor:
+    """Mean of the category and colour cross-entropies; the logits are upsampled to the label grid."""
+    for key, where in (('semantic_category', outputs), ('semantic_colour', outputs), ('semantic', targets)):
+        if key not in where:
+            raise KeyError(
+                f'semantic_weight > 0 needs {key!r} in the {"outputs" if where is outputs else "targets"}: '
+                'build the model with head.semantic_aux and load the data with semantic labels'
+            )
+    labels = targets['semantic']
+    if labels.dim() != 4 or labels.shape[1] != 2:
+        raise ValueError(f'targets["semantic"] must be (B, 2, h, w) labels; got {tuple(labels.shape)}')
+    losses = []
+    for channel, key in enumerate(('semantic_category', 'semantic_colour')):
+        logits = outputs[key].float()
+        if logits.shape[0] != labels.shape[0]:
+            raise ValueError(f'{key}: {logits.shape[0]} images of logits for {labels.shape[0]} of labels')
+        if logits.shape[-2:] != labels.shape[-2:]:
+            logits = F.interpolate(logits, size=labels.shape[-2:], mode='bilinear', align_corners=False)
+        target = labels[:, channel].long()
+        if bool((target >= 0).any()):
+            losses.append(F.cross_entropy(logits, target, ignore_index=-1))
+        else:  # no labelled pixel (no sidecars): a zero that keeps the graph
+            losses.append(logits.sum() * 0.0)
+    return 0.5 * (losses[0] + losses[1])
 
 
 def _weighted_smooth_l1(pred: torch.Tensor, target: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:

@@ -93,6 +93,21 @@ class TrainConfig:
             raise ValueError(f'train: mirror is a probability in [0, 1], got {self.mirror}')
         if self.mirror > 0 and not self.images_per_batch:
             raise ValueError('train: mirror needs image-group batches (images_per_batch >= 1)')
+        if self.semantic_weight > 0:
+            if not self.images_per_batch:
+                raise ValueError(
+                    'train: loss.semantic_weight needs image-group batches (images_per_batch >= 1)'
+                )
+            if not self.model_overrides.get('head.semantic_aux') and not self.resume:
+                raise ValueError(
+                    'train: loss.semantic_weight needs the semantic head: add '
+                    'model_overrides: {head.semantic_aux: true}'
+                )
+
+    @property
+    def semantic_weight(self) -> float:
+        """The auxiliary semantic loss weight (``loss.semantic_weight``; 0 = off)."""
+        return float((self.loss or {}).get('semantic_weight', 0.0))
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -130,6 +130,7 @@ class Trainer:
             max_items=config.train_limit or None,
             augment=config.augment,
             mirror=config.mirror,
+            semantic=config.semantic_weight > 0,
         )
         self.loader_batch = config.batch_size
         if config.images_per_batch:
@@ -305,6 +306,8 @@ class Trainer:
             tokens = self.core.tokenize(list(batch['sentence']))
         dev = self.device
         targets = {'mask': batch['mask'].to(dev), **{k: v.to(dev) for k, v in batch['targets'].items()}}
+        if 'semantic' in batch:
+            targets['semantic'] = batch['semantic'].to(dev)
         image_index = batch.get('image_index')
         with self._autocast():
             outputs = self.model(

@@ -1,0 +1,31 @@
+# An experiment: tiny_text_tuned_twostep.yaml (the best recipe so far) plus one change, the auxiliary
+# semantic loss: a small head on the stride-16 ADCI embedding predicts every visible object's category
+# and colour per pixel (labels from the generator's meta sidecars; geolang_core/data/semantic.py),
+# cross-entropy weighted 0.5. Why: a referring batch supervises one object per sentence, so the randomly
+# initialised image encoder learns what a mug or a green thing looks like only through the sentences
+# that name them; the sidecars label all of them in every frame.
+#
+#   geolang train --config configs/train/tiny_semantic_aux.yaml --data data/synth_train2k --out runs/semantic-aux
+loss: {fg_weight: 4.0, dice_weight: 1.0, quality_weight: 10.0, grasp_fg_weight: 20.0, semantic_weight: 0.5}
+version: multiple
+preset: geolang-tiny
+epochs: 1000          # the time budget ends the run first
+batch_size: 8         # validation batches
+images_per_batch: 3
+max_per_image: 4
+bf16: auto            # bfloat16 autocast where the CPU has AMX or AVX512-BF16, else fp32
+lr: 3.0e-4
+backbone_lr_mult: 1.0
+text_lr_mult: 0.1
+milestones: [0.45, 0.75]
+gamma: 0.3
+seed: 0
+model_overrides: {backbone.appearance_prior: mobilenet_v2, text.train_layers: 2, head.semantic_aux: true}
+augment: true
+val_every: 1000
+val_limit: 300
+workers: 1
+threads: 2
+time_budget_min: 95
+log_every: 20
+device: cpu
