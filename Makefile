@@ -34,10 +34,10 @@ bags: setup
 # Reproduce the shipped checkpoint from scratch (about 105 min on a 2-core CPU: 8 min data, 95 min training).
 shipped-checkpoint: setup
 	$(VPY) -m geolang_core.cli synth --out data/synth_train2k --scenes 2000 --seed 1000 --workers 2
-	$(VPY) -m geolang_core.cli train --config configs/train/shipped_tiny.yaml --data data/synth_train2k \
-	    --out runs/shipped-tiny --threads 2 --workers 1
-	cp runs/shipped-tiny/best_j1.safetensors geolang_core/checkpoints/geolang-tiny-synth.safetensors
-	cp runs/shipped-tiny/best_j1.json geolang_core/checkpoints/geolang-tiny-synth.json
+	$(VPY) -m geolang_core.cli train --config configs/train/tiny_semantic_aux.yaml --data data/synth_train2k \
+	    --out runs/semantic-aux --threads 2 --workers 1
+	cp runs/semantic-aux/best_iou.safetensors geolang_core/checkpoints/geolang-tiny-synth.safetensors
+	cp runs/semantic-aux/best_iou.json geolang_core/checkpoints/geolang-tiny-synth.json
 
 # Score the shipped checkpoint on a fresh synthetic set (a seed not used in training).
 eval-shipped: setup
