@@ -344,7 +344,7 @@ def default_checkpoint() -> Path:
         raise FileNotFoundError(
             f'no GeoLanG checkpoint at {path}: pass one explicitly (--checkpoint / checkpoint=...), set '
             f'${CHECKPOINT_ENV}, or train the shipped one '
-            '(geolang train --config configs/train/shipped_tiny.yaml, see the README)'
+            '(make shipped-checkpoint, or configs/train/tiny_semantic_aux.yaml; see the README)'
         )
     return path
 

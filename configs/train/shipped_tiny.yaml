@@ -1,5 +1,6 @@
-# The shipped checkpoint geolang_core/checkpoints/geolang-tiny-synth: geolang-tiny on synthetic scenes,
-# one 2-core CPU, at most 95 min of training (+ a final validation and the writes).
+# The PREVIOUS shipped checkpoint (until 2026-12-18; now tiny_semantic_aux.yaml): geolang-tiny on
+# synthetic scenes, one 2-core CPU, at most 95 min of training (+ a final validation and the writes).
+# Still the base of the experiments and of geolang ablate.
 #
 #   geolang synth --out data/synth_train2k --scenes 2000 --seed 1000 --workers 2
 #   geolang train --config configs/train/shipped_tiny.yaml --data data/synth_train2k --out runs/shipped-tiny

@@ -1,4 +1,5 @@
-# An experiment: tiny_text_tuned_twostep.yaml (the best recipe so far) plus one change, the auxiliary
+# The SHIPPED checkpoint's recipe (since 2026-12-18; make shipped-checkpoint copies its best_iou):
+# tiny_text_tuned_twostep.yaml plus one change, the auxiliary
 # semantic loss: a small head on the stride-16 ADCI embedding predicts every visible object's category
 # and colour per pixel (labels from the generator's meta sidecars; geolang_core/data/semantic.py),
 # cross-entropy weighted 0.5. Why: a referring batch supervises one object per sentence, so the randomly
@@ -6,6 +7,11 @@
 # that name them; the sidecars label all of them in every frame.
 #
 #   geolang train --config configs/train/tiny_semantic_aux.yaml --data data/synth_train2k --out runs/semantic-aux
+#
+# Measured (2026-12-18, a 2-core AVX2-only AMD EPYC, fp32, machine otherwise idle): 7000 steps in 95 min;
+# validation IoU / J@1 every 1000 steps 25/24, 34/28, 42/38, 53/45, 63/56, 66/60, 66/59 at the end. On the
+# fresh seed-777 set, --single-object, best_iou (the last step): multiple/test 65.7 IoU / 59.7 J@1,
+# novel-instances 67.0 / 62.5; simtrial grasps 34+24 (seed 2024) and 33+25 (seed 7) of 80.
 loss: {fg_weight: 4.0, dice_weight: 1.0, quality_weight: 10.0, grasp_fg_weight: 20.0, semantic_weight: 0.5}
 version: multiple
 preset: geolang-tiny
