@@ -44,8 +44,8 @@ VERSIONS = ('multiple', 'unique', 'novel-instances', 'novel-classes')
 SPLITS = ('train', 'val', 'test')
 REQUIRED_FIELDS = ('image_filename', 'question', 'question_index', 'target', 'answer', 'box', 'grasps')
 EXPRESSION_TYPES = ('name', 'attribute', 'location', 'relation', 'mixed')
-# CROG's refer_types.json abbreviates some type names.
 SEMANTIC_STRIDE = 8  # label grid of the auxiliary semantic loss (S/8 cells)
+# CROG's refer_types.json abbreviates some type names.
 _TYPE_ALIASES = {'loc': 'location', 'attr': 'attribute', 'rel': 'relation'}
 
 
