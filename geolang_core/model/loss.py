@@ -110,19 +110,23 @@ class GeoLanGLoss(nn.Module):
         return total, parts
 
 
+SEMANTIC_OUTPUTS = ('semantic_category', 'semantic_colour')  # label channels 0 and 1
+
+
 def semantic_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> torch.Tensor:
     """Mean of the category and colour cross-entropies; the logits are upsampled to the label grid."""
-    for key, where in (('semantic_category', outputs), ('semantic_colour', outputs), ('semantic', targets)):
-        if key not in where:
-            raise KeyError(
-                f'semantic_weight > 0 needs {key!r} in the {"outputs" if where is outputs else "targets"}: '
-                'build the model with head.semantic_aux and load the data with semantic labels'
-            )
+    missing = [f'{key!r} in the outputs' for key in SEMANTIC_OUTPUTS if key not in outputs]
+    missing += ["'semantic' in the targets"] if 'semantic' not in targets else []
+    if missing:
+        raise KeyError(
+            f'semantic_weight > 0 needs {" and ".join(missing)}: build the model with head.semantic_aux '
+            'and load the data with semantic labels'
+        )
     labels = targets['semantic']
     if labels.dim() != 4 or labels.shape[1] != 2:
         raise ValueError(f'targets["semantic"] must be (B, 2, h, w) labels; got {tuple(labels.shape)}')
     losses = []
-    for channel, key in enumerate(('semantic_category', 'semantic_colour')):
+    for channel, key in enumerate(SEMANTIC_OUTPUTS):
         logits = outputs[key].float()
         if logits.shape[0] != labels.shape[0]:
             raise ValueError(f'{key}: {logits.shape[0]} images of logits for {labels.shape[0]} of labels')
