@@ -141,6 +141,9 @@ def format_table(summary: dict[str, Any], title: str = 'all') -> str:
     for group, label in (('by_type', 'type'), ('by_clutter', 'clutter')):
         for name, values in summary.get(group, {}).items():
             lines.append(_row(f'  {label}={name}', values))
+    if summary.get('top1'):
+        counts = ', '.join(f'{k.replace("_", " ")} {v}' for k, v in summary['top1'].items())
+        lines.append(f'top grasp (J@1) of {int(summary.get("n", 0))}: {counts}')
     return '\n'.join(lines)
 
 

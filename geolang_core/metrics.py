@@ -158,14 +158,62 @@ def j_at_1(pred_ranked: object, gts: object, **kwargs: Any) -> bool:
     return j_at_n(pred_ranked, gts, 1, **kwargs)
 
 
+TOP1_OUTCOMES = ('hit', 'no_grasp', 'off_target', 'angle', 'placement')
+
+
+def top1_outcome(
+    pred_ranked: object,
+    gts: object,
+    gt_mask: np.ndarray | torch.Tensor,
+    *,
+    crog_compat: bool = False,
+    iou_threshold: float = GRASP_IOU_THRESHOLD,
+    angle_threshold_deg: float = GRASP_ANGLE_THRESHOLD_DEG,
+    gt_height: float | None = 20.0,
+    gt_max_width: float | None = 100.0,
+) -> str:
+    """Why the best prediction does or does not count for J@1, one of ``TOP1_OUTCOMES``:
+
+    ``hit`` (it matches a ground truth), ``no_grasp`` (nothing was predicted), ``off_target`` (its
+    centre lies outside the true target mask: another object or the table), ``angle`` (on the target,
+    but the ground-truth rectangle with the nearest centre is more than the angle threshold away) and
+    ``placement`` (on the target and angled like the nearest ground truth, yet rectangle IoU <= the
+    threshold: its centre or opening is off). ``gt_mask`` is at the grasps' (original) resolution.
+    """
+    kwargs = {
+        'crog_compat': crog_compat,
+        'iou_threshold': iou_threshold,
+        'angle_threshold_deg': angle_threshold_deg,
+        'gt_height': gt_height,
+        'gt_max_width': gt_max_width,
+    }
+    preds = as_rect_array(pred_ranked)
+    if len(preds) == 0:
+        return 'no_grasp'
+    if j_at_n(preds, gts, 1, **kwargs):
+        return 'hit'
+    top = preds[0]
+    mask = _binary_gt(gt_mask)
+    col, row = round(float(top[0])), round(float(top[1]))
+    inside = 0 <= row < mask.shape[0] and 0 <= col < mask.shape[1] and bool(mask[row, col])
+    gt = normalise_gt_grasps(gts, gt_height, gt_max_width)
+    if not inside or len(gt) == 0:
+        return 'off_target'
+    nearest = gt[int(np.argmin(np.hypot(gt[:, 0] - top[0], gt[:, 1] - top[1])))]
+    if not angles_match(top[4], nearest[4], angle_threshold_deg, crog_compat):
+        return 'angle'
+    return 'placement'
+
+
 # --- accumulation ---------------------------------------------------------------------------------
 
 
 class SegGraspMeter:
     """Accumulates per-sample IoU, J@1 and J@N, overall and by expression type.
 
-    ``summary()`` returns ``{n, iou, pr50, pr60, pr70, pr80, pr90, j1, jn, by_type}`` with fractions in
-    [0, 1]; ``by_type`` maps each expression type to the same keys (without ``by_type``). ``records``
+    ``summary()`` returns ``{n, iou, pr50, pr60, pr70, pr80, pr90, j1, jn, top1, by_type}`` with
+    fractions in [0, 1] and ``top1`` the count of each ``top1_outcome`` (why J@1 hits or misses);
+    ``by_type`` maps each expression type to the same keys (without ``by_type``). ``records``
     holds one dict per sample, so meters from several processes can be ``merge``d.
     """
 
@@ -204,6 +252,7 @@ class SegGraspMeter:
             'iou': mask_iou(pred_mask_prob, gt_mask, self.mask_threshold),
             'j1': j_at_n(pred_grasps_ranked, gt_grasps, 1, **self._grasp_kwargs),
             'jn': j_at_n(pred_grasps_ranked, gt_grasps, self.top_n, **self._grasp_kwargs),
+            'top1': top1_outcome(pred_grasps_ranked, gt_grasps, gt_mask, **self._grasp_kwargs),
             'expr_type': str(expr_type),
         }
         self.records.append(record)
@@ -231,6 +280,7 @@ def _summarise(records: list[dict[str, Any]]) -> dict[str, Any]:
         **precision_at(ious),
         'j1': float(np.mean([r['j1'] for r in records])) if n else 0.0,
         'jn': float(np.mean([r['jn'] for r in records])) if n else 0.0,
+        'top1': {k: sum(r.get('top1') == k for r in records) for k in TOP1_OUTCOMES},
     }
 
 

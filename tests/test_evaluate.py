@@ -97,6 +97,8 @@ def test_a_wrong_mask_scores_zero(dataset_root):
     summary = evaluate_model(oracle, dataset, progress=False)
     assert summary['iou'] < 0.1 and summary['pr50'] == 0.0
     assert summary['j1'] == 0.0
+    # the grasps still sit on their targets (eval decodes them anywhere), only turned by 90 degrees
+    assert summary['top1'] == {'hit': 0, 'no_grasp': 0, 'off_target': 0, 'angle': 2, 'placement': 0}
     # CROG's angle test wrongly accepts these mirrored angles (|a + b| <= 30). Then only the IoU decides:
     # the green grasp (42x20 px) overlaps its perpendicular twin by IoU 400/1298 = 0.31 > 0.25, the blue
     # one (57x20 px) by 400/1864 = 0.21, so exactly one of the two samples is (wrongly) a success.
@@ -112,6 +114,7 @@ def test_table_has_the_paper_columns_and_breakdowns(dataset_root):
         assert title in header
     assert row.startswith('multiple/test') and '100.0' in row
     assert any('type=name' in r for r in rest) and any('clutter=isolated' in r for r in rest)
+    assert rest[-1] == 'top grasp (J@1) of 2: hit 2, no grasp 0, off target 0, angle 0, placement 0'
 
 
 def test_eval_cli_json_last_line(dataset_root, tmp_path, capsys):

@@ -21,6 +21,7 @@ from geolang_core.metrics import (
     normalise_gt_grasps,
     precision_at,
     rect_iou,
+    top1_outcome,
 )
 
 
@@ -136,10 +137,33 @@ def test_meter_summary_overall_and_by_type():
     rel = s['by_type']['relation']
     assert rel['n'] == 2 and rel['iou'] == pytest.approx(0.25, abs=1e-6)
     assert rel['j1'] == 0.0 and rel['jn'] == 0.5 and rel['pr50'] == 0.0
-    assert set(s) == {'n', 'iou', 'pr50', 'pr60', 'pr70', 'pr80', 'pr90', 'j1', 'jn', 'by_type'}
+    # the second sample's top grasp (50, 50) is off the 10x10 frame's target, the third has none
+    assert s['top1'] == {'hit': 1, 'no_grasp': 1, 'off_target': 1, 'angle': 0, 'placement': 0}
+    assert rel['top1'] == {'hit': 0, 'no_grasp': 1, 'off_target': 1, 'angle': 0, 'placement': 0}
+    assert set(s) == {'n', 'iou', 'pr50', 'pr60', 'pr70', 'pr80', 'pr90', 'j1', 'jn', 'top1', 'by_type'}
 
     other = SegGraspMeter()
     other.update(perfect, gt_mask, hit, gt, 'name')
     meter.merge(other)
     assert meter.summary()['n'] == 4 and meter.summary()['by_type']['name']['n'] == 2
     assert SegGraspMeter().summary()['n'] == 0
+
+
+def test_top1_outcome_says_why_j_at_1_misses():
+    mask = np.zeros((200, 300), bool)
+    mask[80:120, 170:230] = True  # the target, around the ground truth below
+    gt = [[200.0, 100.0, 50.0, 20.0, 0.0]]
+
+    def outcome(pred: list[float], **kwargs: object) -> str:
+        return top1_outcome([pred] if pred else [], gt, mask, **kwargs)
+
+    assert outcome([200.0, 100.0, 50.0, 20.0, 0.0]) == 'hit'
+    assert outcome([]) == 'no_grasp'
+    assert outcome([20.0, 20.0, 50.0, 20.0, 0.0]) == 'off_target'  # on the table
+    assert outcome([200.0, 100.0, 50.0, 20.0, 60.0]) == 'angle'  # on target, 60 degrees off
+    # On target and level with the GT, but 10 px wide at x 210-220: IoU 200 / 1000 = 0.2 <= 0.25.
+    assert outcome([215.0, 100.0, 10.0, 20.0, 0.0]) == 'placement'
+    # The CROG case of test_grasp_case_where_crogs_published_test_is_wrong, on a -40 degree GT.
+    crossed = [[200.0, 100.0, 30.0, 20.0, -40.0]]
+    assert top1_outcome([[200.0, 100.0, 30.0, 20.0, 40.0]], crossed, mask) == 'angle'
+    assert top1_outcome([[200.0, 100.0, 30.0, 20.0, 40.0]], crossed, mask, crog_compat=True) == 'hit'

@@ -41,9 +41,10 @@ def _weights(path: Path) -> dict[str, torch.Tensor]:
     return load_file(str(path))
 
 
-def test_two_step_run_writes_checkpoints_curves_and_history(dataset_root, tmp_path):
+def test_two_step_run_writes_checkpoints_curves_and_history(dataset_root, tmp_path, capsys):
     out = tmp_path / 'run'
     summary = train(load_config(SMOKE, data=str(dataset_root), out=str(out)))
+    assert '(J@1 misses: no grasp ' in capsys.readouterr().out
     assert summary['steps'] == 2 and summary['stopped'] == 'done'
     for name in ('last', 'best_iou', 'best_j1'):
         assert (out / f'{name}.safetensors').is_file() and (out / f'{name}.json').is_file()
@@ -56,6 +57,8 @@ def test_two_step_run_writes_checkpoints_curves_and_history(dataset_root, tmp_pa
     )
     assert [r['step'] for r in history['val']] == [1, 2]  # val_every 1
     assert all(0.0 <= r['iou'] <= 1.0 and 0.0 <= r['j1'] <= 1.0 for r in history['val'])
+    # every validated sample has one J@1 outcome
+    assert all(sum(r['top1'].values()) == r['n'] for r in history['val'])
     # The milestone at half the run divides the lr by 10 for the second step.
     assert history['train'][0]['lr'] == pytest.approx(PAPER_LR)
     assert history['train'][1]['lr'] == pytest.approx(PAPER_LR * 0.1)

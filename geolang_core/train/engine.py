@@ -398,9 +398,13 @@ class Trainer:
                     **{k: v for k, v in metrics.items() if k != 'by_type'},
                 }
                 self.history['val'].append(record)
+                misses = ', '.join(
+                    f'{k.replace("_", " ")} {v}' for k, v in metrics['top1'].items() if k != 'hit'
+                )
                 tqdm.write(
                     f'[val step {self.step}] n={metrics["n"]} IoU {100 * metrics["iou"]:.1f} Pr@50 '
                     f'{100 * metrics["pr50"]:.1f} J@1 {100 * metrics["j1"]:.1f} J@N {100 * metrics["jn"]:.1f}'
+                    f' (J@1 misses: {misses})'
                 )
             self.last_val_s = time.monotonic() - t0
             self._save(metrics)
