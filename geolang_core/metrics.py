@@ -248,11 +248,12 @@ class SegGraspMeter:
         expr_type: str = 'unknown',
     ) -> dict[str, Any]:
         """Score one sample (mask probability and GT mask at the same resolution) and keep it."""
+        top1 = top1_outcome(pred_grasps_ranked, gt_grasps, gt_mask, **self._grasp_kwargs)
         record = {
             'iou': mask_iou(pred_mask_prob, gt_mask, self.mask_threshold),
-            'j1': j_at_n(pred_grasps_ranked, gt_grasps, 1, **self._grasp_kwargs),
+            'j1': top1 == 'hit',  # top1_outcome already ran J@1
             'jn': j_at_n(pred_grasps_ranked, gt_grasps, self.top_n, **self._grasp_kwargs),
-            'top1': top1_outcome(pred_grasps_ranked, gt_grasps, gt_mask, **self._grasp_kwargs),
+            'top1': top1,
             'expr_type': str(expr_type),
         }
         self.records.append(record)
