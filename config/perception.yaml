@@ -39,6 +39,8 @@
     centre_long_objects: true
     # a query names one object: keep only the predicted mask's strongest connected component
     single_object: true
+    # redraw the mask's outline along the colour edges (a colour-guided filter)
+    refine_mask: true
     # also ask on the mirrored frame with left/right swapped and average (about 2x the model time)
     mirror_tta: false
     # the gripper's largest opening (m): a fitted grasp wider than this turns to the object's short side

@@ -60,6 +60,7 @@ def evaluate_model(
     crog_compat: bool = False,
     grasps_in_mask: bool = False,
     single_object: bool = False,
+    refine_masks: bool = False,
     mirror_tta: bool = False,
     mask_threshold: float = MASK_THRESHOLD,
     grasp_threshold: float = 0.4,
@@ -72,7 +73,8 @@ def evaluate_model(
     """Score ``model`` on ``dataset`` (an ``OCIDVLGDataset``). Returns ``{n, iou, pr50..pr90, j1, jn,
     by_type, by_clutter}`` with fractions in [0, 1]; ``by_clutter`` is present when the frames' meta
     sidecars say their ``setting`` (isolated | cluttered), as the generator writes them. Writes
-    ``overlays`` PNGs to ``overlay_dir``, evenly spread over the set."""
+    ``overlays`` PNGs to ``overlay_dir``, evenly spread over the set. ``refine_masks`` refines each
+    mask along the original frame's colour edges, as the predictor does (``geolang_core.mask_refine``)."""
     device = torch.device(device)
     if limit and limit < len(dataset):
         dataset = Subset(dataset, range(int(limit)))
@@ -80,6 +82,8 @@ def evaluate_model(
     if n_total == 0:
         raise ValueError('evaluate: the dataset is empty')
     root = _dataset_root(dataset)
+    if refine_masks and root is None:
+        raise ValueError('evaluate: refine_masks needs a dataset with a root folder to read the frames from')
     overlay_at = (
         set(np.linspace(0, n_total - 1, overlays).round().astype(int).tolist()) if overlays > 0 else set()
     )
@@ -112,6 +116,7 @@ def evaluate_model(
                     top_n=top_n,
                     grasps_in_mask=grasps_in_mask,
                     single_object=single_object,
+                    refine_rgb=_frame(root, batch['scene_id'][i]) if refine_masks else None,
                 )
                 gt_mask, gt_grasps = batch['orig_mask'][i], batch['grasps'][i]
                 expr_type = batch['expr_type'][i]
@@ -174,6 +179,11 @@ def _dataset_root(dataset: Dataset) -> Path | None:
     return Path(root) if root is not None else None
 
 
+def _frame(root: Path, image_filename: str) -> np.ndarray:
+    seq_path, im_name = split_image_filename(image_filename)
+    return load_rgb(root / seq_path / 'rgb' / im_name)
+
+
 def _save_overlay(
     root: Path,
     batch: dict[str, Any],
@@ -184,8 +194,7 @@ def _save_overlay(
     overlay_dir: Path,
     index: int,
 ) -> None:
-    seq_path, im_name = split_image_filename(batch['scene_id'][i])
-    rgb = load_rgb(root / seq_path / 'rgb' / im_name)
+    rgb = _frame(root, batch['scene_id'][i])
     caption = f'"{batch["sentence"][i]}"  IoU {record["iou"]:.2f}  J@1 {int(record["j1"])}'
     image = render_overlay(
         rgb,

@@ -39,6 +39,7 @@ from geolang_core.data.letterbox import (
     letterbox_affine,
     unwarp_map,
     warp_depth,
+    warp_mask,
     warp_rgb,
 )
 from geolang_core.grasp import (
@@ -48,6 +49,7 @@ from geolang_core.grasp import (
     fit_opening_to_mask,
     lies_across_view,
 )
+from geolang_core.mask_refine import refine_mask
 from geolang_core.mirror_tta import forward_mirrored
 from geolang_core.target_mask import strongest_component
 from geolang_core.transforms import make_transform, rotation_about_z
@@ -260,26 +262,44 @@ def decode_sample(
     top_n: int = 5,
     grasps_in_mask: bool = False,
     single_object: bool = False,
+    refine_rgb: np.ndarray | None = None,
 ) -> tuple[np.ndarray, list[GraspRect]]:
     """One sample's raw outputs (maps (1, h, w) or (h, w)) -> (mask probability H x W at the original
     resolution, up to ``top_n`` grasps best first in original pixels). Grasp peaks are only sought where
     the input shows the image (never in the letterbox bands), and on the predicted target when
-    ``grasps_in_mask``. ``single_object`` keeps only the mask's strongest connected component
-    (``geolang_core.target_mask``): the probability of the other components is set to 0, and grasps
-    in the mask are sought on that component only. Shared by the predictor and ``geolang eval``."""
+    ``grasps_in_mask``. ``refine_rgb`` (the original H x W x 3 frame) refines the probability along its
+    colour edges first (``geolang_core.mask_refine``). ``single_object`` keeps only the mask's strongest
+    connected component (``geolang_core.target_mask``): the probability of the other components is set
+    to 0, and grasps in the mask are sought on that component only. Shared by the predictor and
+    ``geolang eval``."""
     inverse = np.asarray(inverse, np.float64)
-    prob = mask_probability(outputs['mask'], inverse, orig_hw, input_size)
+    prob = raw = mask_probability(outputs['mask'], inverse, orig_hw, input_size)
+    if refine_rgb is not None:
+        prob = refine_mask(raw, refine_rgb)
     maps = {k: _upsample(outputs[k], input_size) for k in ('mask', 'quality', 'sin', 'cos', 'width')}
     quality = torch.sigmoid(maps['quality']).numpy() * content_region(inverse, orig_hw, input_size)
     grasp_mask = torch.sigmoid(maps['mask']).numpy() if grasps_in_mask else None
+    dropped = None
     if single_object:
+        # The model's own masses choose the object; the refinement only redraws its outline (its
+        # windows can thin a narrow object's mass below a neighbour's).
+        chosen = strongest_component(raw > mask_threshold, raw)
         binary = prob > mask_threshold
-        dropped = binary & ~strongest_component(binary, prob)
+        kept = chosen
+        if refine_rgb is not None:
+            kept = strongest_component(binary, chosen.astype(np.float64))  # the most overlap
+            if not (kept & chosen).any():  # the refinement lost the object: the model's mask
+                prob, binary, kept = raw, raw > mask_threshold, chosen
+        dropped = binary & ~kept
         if dropped.any():
             prob = np.where(dropped, 0.0, prob)
-            if grasp_mask is not None:  # the dropped pixels, letterboxed like the model's maps
-                A = invert_affine(inverse)
-                grasp_mask = grasp_mask * (warp_depth(dropped.astype(np.uint8), A, input_size) == 0)
+    if grasp_mask is not None and refine_rgb is not None:
+        # The refined mask, letterboxed like the model's maps.
+        grasp_mask = warp_mask(prob, invert_affine(inverse), input_size)
+    elif grasp_mask is not None and dropped is not None and dropped.any():
+        # The dropped pixels, letterboxed like the model's maps.
+        A = invert_affine(inverse)
+        grasp_mask = grasp_mask * (warp_depth(dropped.astype(np.uint8), A, input_size) == 0)
     rects = decode_grasps(
         quality,
         (0.5 * torch.atan2(maps['sin'], maps['cos'])).numpy(),
@@ -391,6 +411,8 @@ class GeoLanGPredictor:
       grasps_in_mask: only look for grasp peaks on the predicted target.
       single_object: keep only the mask's strongest connected component, since a query names one
         object (``geolang_core.target_mask``); False = the mask as the model gives it.
+      refine_mask: refine the mask along the frame's colour edges before that (a colour-guided
+        filter, ``geolang_core.mask_refine``): the model's stride-4 mask is blurred at object borders.
       depth_radius: half-size of the depth window at each grasp centre, original pixels.
       fit_opening: widen each grasp to clear the predicted target along its closing line and centre
         it there (``geolang_core.grasp.fit_opening_to_mask``); False = the width map as decoded.
@@ -414,6 +436,7 @@ class GeoLanGPredictor:
         top_n: int = 5,
         grasps_in_mask: bool = True,
         single_object: bool = True,
+        refine_mask: bool = True,
         depth_radius: int = 3,
         fit_opening: bool = True,
         centre_long_objects: bool = True,
@@ -436,6 +459,7 @@ class GeoLanGPredictor:
         self.min_distance, self.top_n = int(min_distance), int(top_n)
         self.grasps_in_mask, self.depth_radius = bool(grasps_in_mask), int(depth_radius)
         self.fit_opening, self.single_object = bool(fit_opening), bool(single_object)
+        self.refine_mask = bool(refine_mask)
         self.centre_long_objects = bool(centre_long_objects)
         self.mirror_tta = bool(mirror_tta)
         if max_opening_m is not None and not max_opening_m > 0:
@@ -539,6 +563,7 @@ class GeoLanGPredictor:
                 top_n=self.top_n,
                 grasps_in_mask=self.grasps_in_mask,
                 single_object=self.single_object,
+                refine_rgb=rgb if self.refine_mask else None,
             )
             mask = prob > self.mask_threshold
             if self.fit_opening:

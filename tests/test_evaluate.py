@@ -162,3 +162,12 @@ def test_overlay_draws_mask_and_grasps():
     assert out[15, 15].any() and out[30, 50].any()  # tinted mask, grasp centre dot
     with pytest.raises(ValueError, match='mask is'):
         render_overlay(rgb, np.zeros((5, 5), bool))
+
+
+def test_refined_masks_sharpen_the_oracles_soft_edges(dataset_root):
+    dataset = OCIDVLGDataset(dataset_root, 'multiple', 'test', input_size=320)
+    oracle = OracleModel(dataset)
+    plain = evaluate_model(oracle, dataset, progress=False, single_object=True)
+    refined = evaluate_model(oracle, dataset, progress=False, single_object=True, refine_masks=True)
+    assert refined['iou'] > plain['iou'] and refined['iou'] > 0.95, (plain['iou'], refined['iou'])
+    assert refined['j1'] == plain['j1'] == 1.0  # grasps are decoded anywhere, as before

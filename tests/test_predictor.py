@@ -144,8 +144,21 @@ def _frame(h: int = 480, w: int = 640, depth_m: float = 0.5):
     return rgb, np.full((h, w), depth_m, np.float32)
 
 
+def test_the_predictor_refines_the_mask_along_the_frames_colour_edges():
+    rgb = np.full((480, 640, 3), 140, np.uint8)
+    truth = np.zeros((480, 640), bool)
+    truth[125:355, 205:435] = True  # 230 px; the model's square, soft-edged, is about 260 px
+    rgb[truth] = (40, 160, 60)
+    depth = np.full((480, 640), 0.5, np.float32)
+    default = GeoLanGPredictor(model=BlobModel()).predict(rgb, depth, K, 'the green box')
+    plain = GeoLanGPredictor(model=BlobModel(), refine_mask=False).predict(rgb, depth, K, 'the green box')
+    iou = [(m & truth).sum() / (m | truth).sum() for m in (plain.mask, default.mask)]
+    assert iou[1] > iou[0] + 0.1, iou  # 0.77 -> 0.90 when written
+
+
 def test_prediction_shapes_grasps_and_timings():
-    predictor = GeoLanGPredictor(model=BlobModel(angle=0.4), fit_opening=False)  # the decoded width
+    # The decoded width, and the mask as decoded (a noise frame has no colour edges to refine along).
+    predictor = GeoLanGPredictor(model=BlobModel(angle=0.4), fit_opening=False, refine_mask=False)
     rgb, depth = _frame()
     p = predictor.predict(rgb, depth, K, 'the red mug')
     assert p.success and p.error_code == ErrorCode.ERROR_NONE

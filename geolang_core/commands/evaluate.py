@@ -37,6 +37,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="keep the mask's strongest connected component only (as the predictor)",
     )
     parser.add_argument(
+        '--refine-masks',
+        action='store_true',
+        help="refine each mask along the frame's colour edges (a guided filter, as the predictor)",
+    )
+    parser.add_argument(
         '--mirror-tta',
         action='store_true',
         help='also ask on the mirrored frame with left/right swapped and average (2x the compute)',
@@ -75,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
         crog_compat=args.crog_compat,
         grasps_in_mask=args.grasps_in_mask,
         single_object=args.single_object,
+        refine_masks=args.refine_masks,
         mirror_tta=args.mirror_tta,
         limit=args.limit,
         overlays=args.overlays,

@@ -31,6 +31,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--mask-threshold', type=float, default=0.35)
     parser.add_argument('--grasp-threshold', type=float, default=0.4)
     parser.add_argument(
+        '--no-refine-mask',
+        action='store_true',
+        help="the model's mask as decoded, without the colour-guided refinement",
+    )
+    parser.add_argument(
         '--mirror-tta',
         action='store_true',
         help='also ask on the mirrored frame with left/right swapped and average (2x the model time)',
@@ -74,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
             mask_threshold=args.mask_threshold,
             grasp_threshold=args.grasp_threshold,
             mirror_tta=args.mirror_tta,
+            refine_mask=not args.no_refine_mask,
         )
         prediction = predictor.predict(rgb, depth, intrinsics, args.query, depth_scale=args.depth_scale)
     except (FileNotFoundError, ValueError) as err:

@@ -30,6 +30,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--gt-grasps', action='store_true', help='oracle: annotated grasps and true masks')
     parser.add_argument('--device', default='cpu', help='cpu or cuda')
     parser.add_argument(
+        '--no-refine-mask',
+        action='store_true',
+        help="the model's mask as decoded, without the colour-guided refinement",
+    )
+    parser.add_argument(
         '--mirror-tta',
         action='store_true',
         help='the predictor also asks on the mirrored frame with left/right swapped and averages',
@@ -60,7 +65,11 @@ def run(args: argparse.Namespace) -> int:
         try:
             # The simulated gripper's stroke, so a fitted grasp wider than it turns to the short side.
             predictor = GeoLanGPredictor(
-                args.checkpoint, args.device, max_opening_m=GRIPPER.max_opening, mirror_tta=args.mirror_tta
+                args.checkpoint,
+                args.device,
+                max_opening_m=GRIPPER.max_opening,
+                mirror_tta=args.mirror_tta,
+                refine_mask=not args.no_refine_mask,
             )
         except (FileNotFoundError, ValueError) as err:
             print(f'geolang simtrial: {err}', file=sys.stderr)

@@ -52,6 +52,7 @@ def build_predictor(params: PerceptionParameters) -> Any:
         'fit_opening': params.fit_grasp_opening,
         'centre_long_objects': params.centre_long_objects,
         'single_object': params.single_object,
+        'refine_mask': params.refine_mask,
         'mirror_tta': params.mirror_tta,
         'max_opening_m': params.gripper_max_opening,
     }

@@ -43,6 +43,9 @@ class PerceptionParameters:
     centre_long_objects: bool = True
     # A query names one object: keep only the predicted mask's strongest connected component.
     single_object: bool = True
+    # Redraw the mask's outline along the colour image's edges (a colour-guided filter,
+    # geolang_core.mask_refine): the model decodes its mask at a quarter of its 256-pixel input.
+    refine_mask: bool = True
     # Also ask the model on the left-right mirrored frame, with left/right swapped in the query, and
     # average both answers (geolang_core.mirror_tta): about twice the model time per query.
     mirror_tta: bool = False
