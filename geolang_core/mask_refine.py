@@ -5,9 +5,10 @@ covers about 10x10 original pixels: object borders come out as blurred, rounded 
 mask pushed through that resolution and back scores only 88.8 IoU on the synthetic multiple/test
 split (Pr@90 40%). The guided filter fits the probability, in every window, as a linear function of
 the RGB colour, so the result follows the image's colour edges at full resolution
-(``geolang_core.predictor.decode_sample`` still lets the model decide *which* object is meant). It is the fast variant (He and Sun, 2015): the linear
-coefficients are computed on a ``subsample``-times smaller image and upsampled, which cost 20 ms a
-frame at 640x480 on a 2-core CPU.
+(``geolang_core.predictor.decode_sample`` still lets the model decide *which* object is meant). It
+is the fast variant (He and Sun, 2015): the linear coefficients are computed on a
+``subsample``-times smaller image and upsampled, which costs about 20 ms a frame at 640x480 on a
+2-core CPU.
 
 Measured with the shipped checkpoint, parameters chosen on the *training* set's val split
 (data/synth_train2k, 300 expressions; radius 32, eps 1e-4, subsample 4): IoU 67.2 -> 83.2 there with
