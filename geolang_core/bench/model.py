@@ -7,6 +7,8 @@ Prints, in one run:
   (matmuls and convolutions, ``FlopCounterMode``), median forward latency at batch 1 (text encoder
   included), and for geolang-tiny the median forward+backward time of a batch-8 training step;
 * the DGGM on/off latency ratio (geolang-tiny, the two models timed alternately);
+* the predictor's mask refinement (``geolang_core.mask_refine``) on a 640x480 frame against the
+  geolang-tiny forward, timed alternately;
 * the fast-scan / reference ratio at B=1, 4x128 channels, L=52x52, forward+backward, float32,
   with the fast scan's max relative error against a float64 reference.
 
@@ -22,6 +24,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 import torch
 
 from geolang_core.model import GeoLanGLoss, apply_overrides, build_model, get_preset
@@ -130,6 +133,33 @@ def dggm_ratio(repeats: int) -> dict[str, float]:
     return {'dggm_on_ms': on_ms, 'dggm_off_ms': off_ms, 'dggm_on_off_ratio': on_ms / off_ms}
 
 
+def refine_ratio(repeats: int, hw: tuple[int, int] = (480, 640)) -> dict[str, float]:
+    """The mask refinement of one frame against one geolang-tiny forward (batch 1), timed alternately."""
+    from geolang_core.mask_refine import refine_mask
+
+    torch.manual_seed(0)
+    model = build_model('geolang-tiny').eval()
+    inputs = _inputs(model)
+    rng = np.random.default_rng(0)
+    rgb = rng.integers(0, 256, (*hw, 3), dtype=np.uint8)
+    yy, xx = np.mgrid[: hw[0], : hw[1]]
+    prob = np.exp(-((yy - hw[0] / 2) ** 2 + (xx - hw[1] / 2) ** 2) / (2 * 60.0**2)).astype(np.float32)
+    times: dict[str, list[float]] = {'refine': [], 'forward': []}
+    with torch.no_grad():
+        model(*inputs), refine_mask(prob, rgb)
+        for _ in range(repeats):
+            for key, fn in (('refine', lambda: refine_mask(prob, rgb)), ('forward', lambda: model(*inputs))):
+                start = time.perf_counter()
+                fn()
+                times[key].append(time.perf_counter() - start)
+    refine_ms, forward_ms = (1e3 * statistics.median(times[k]) for k in ('refine', 'forward'))
+    return {
+        'refine_ms': refine_ms,
+        'refine_forward_ms': forward_ms,
+        'refine_forward_ratio': refine_ms / forward_ms,
+    }
+
+
 def scan_ratio(
     fast_repeats: int, ref_repeats: int, length: int = 52 * 52, channels: int = 128
 ) -> dict[str, float]:
@@ -202,6 +232,12 @@ def main(json_output: bool = False, quick: bool = False, argv: list[str] | None 
     print(
         f'DGGM on/off (geolang-tiny, b1): {result["dggm_on_ms"]:.1f} / {result["dggm_off_ms"]:.1f} ms '
         f'= {result["dggm_on_off_ratio"]:.3f}',
+        flush=True,
+    )
+    result.update(refine_ratio(3 * repeats))
+    print(
+        f'mask refinement, 640x480: {result["refine_ms"]:.1f} ms = {result["refine_forward_ratio"]:.2f} x '
+        f'the geolang-tiny forward ({result["refine_forward_ms"]:.1f} ms)',
         flush=True,
     )
     result.update(scan_ratio(fast_repeats=3 if quick else 7, ref_repeats=1 if quick else 2))
