@@ -233,3 +233,35 @@ def test_config_and_cli_parsing_errors_name_the_problem(tmp_path):
         load_config(SMOKE, data=str(tmp_path), images_per_batch=0, mirror=0.5).validate()
     with pytest.raises(ValueError, match='probability'):
         load_config(SMOKE, data=str(tmp_path), mirror=2.0).validate()
+
+
+def test_init_from_starts_a_new_run_from_a_checkpoints_weights(dataset_root, tmp_path):
+    first = tmp_path / 'first'
+    train(load_config(SMOKE, data=str(dataset_root), out=str(first)))
+    start = first / 'last.safetensors'
+    second = tmp_path / 'second'
+    summary = train(
+        load_config(SMOKE, data=str(dataset_root), out=str(second), init_from=str(start), lr=1e-12)
+    )
+    assert summary['steps'] == 2  # step 0 again, a fresh run
+    before, after = _weights(start), _weights(second / 'last.safetensors')
+    assert before.keys() == after.keys()
+    # lr 1e-12: two Adam steps move no weight by more than ~2e-12, so the run began at `start`
+    # (batch-norm statistics follow the batches whatever the lr)
+    weights = [k for k in before if not k.endswith(('running_mean', 'running_var', 'num_batches_tracked'))]
+    assert len(weights) > 10
+    assert all(torch.allclose(before[k].float(), after[k].float(), atol=1e-9) for k in weights)
+    with pytest.raises(ValueError, match='not a file'):
+        train(
+            load_config(SMOKE, data=str(dataset_root), out=str(tmp_path / 'x'), init_from='nope.safetensors')
+        )
+    with pytest.raises(ValueError, match='not both'):
+        train(
+            load_config(
+                SMOKE,
+                data=str(dataset_root),
+                out=str(tmp_path / 'y'),
+                init_from=str(start),
+                resume=str(first),
+            )
+        )

@@ -37,7 +37,7 @@ def parse_override(text: str) -> tuple[str, object]:
 # Options that map one-to-one onto TrainConfig fields.
 CONFIG_OPTIONS = (
     *('data', 'version', 'preset', 'out', 'epochs', 'steps', 'batch_size', 'lr', 'backbone_lr_mult'),
-    'text_lr_mult',
+    *('text_lr_mult', 'init_from'),
     *('milestones', 'gamma', 'seed', 'resume', 'val_every', 'val_limit', 'train_limit', 'workers'),
     *('threads', 'device', 'time_budget_min', 'augment', 'mirror', 'amp', 'log_every'),
 )
@@ -65,6 +65,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--gamma', type=float, help='lr decay factor at each milestone (0.1)')
     parser.add_argument('--seed', type=int, help='random seed (0)')
     parser.add_argument('--resume', help='continue a run: its folder or its train_state.pt')
+    parser.add_argument(
+        '--init-from', help="start a new run from this checkpoint's weights (fresh optimiser, step 0)"
+    )
     parser.add_argument('--val-every', type=int, help='validate every N steps (0: at every epoch end)')
     parser.add_argument('--val-limit', type=int, help='validate on the first N val samples only')
     parser.add_argument('--train-limit', type=int, help='train on the first N samples only (smoke runs)')

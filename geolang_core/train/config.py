@@ -44,6 +44,9 @@ class TrainConfig:
     grad_clip: float = 0.0  # 0: no clipping (CROG)
     seed: int = 0
     resume: str = ''
+    # A checkpoint to start from (its architecture and weights; a fresh optimiser, step 0): how much
+    # further training buys. preset and model_overrides are then not used.
+    init_from: str = ''
     val_every: int = 0  # optimiser steps between validations; 0: at the end of every epoch
     val_limit: int = 0  # > 0: validate on the first N samples only
     workers: int = 2
@@ -68,6 +71,12 @@ class TrainConfig:
             raise ValueError('train: --data is required (an OCID-VLG-layout root)')
         if not Path(self.data).is_dir():
             raise ValueError(f'train: data root {self.data!r} is not a directory')
+        if self.init_from and not Path(self.init_from).is_file():
+            raise ValueError(f'train: init_from checkpoint {self.init_from!r} is not a file')
+        if self.init_from and self.resume:
+            raise ValueError(
+                'train: give init_from (new run from weights) or resume (continue a run), not both'
+            )
         for name in ('epochs', 'batch_size', 'log_every'):
             if getattr(self, name) < 1:
                 raise ValueError(f'train: {name} must be >= 1, got {getattr(self, name)}')

@@ -189,6 +189,8 @@ class Trainer:
             if not weights.is_absolute():
                 weights = resolve_state_path(self.config.resume).parent / weights
             model = load_checkpoint(weights)
+        elif self.config.init_from:
+            model = load_checkpoint(self.config.init_from)
         else:
             model_config = get_preset(self.config.preset)
             if self.config.model_overrides:
