@@ -40,6 +40,8 @@
     single_object: true
     # redraw the mask's outline along the colour edges (a colour-guided filter)
     refine_mask: true
+    # turn grasps on a target lying across the view to close across its silhouette's short axis
+    mask_axis_angles: true
     # also ask on the mirrored frame with left/right swapped and average (about 2x the model time)
     mirror_tta: false
     # the gripper's largest opening (m): a fitted grasp wider than this turns to the object's short side

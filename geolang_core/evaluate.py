@@ -61,6 +61,7 @@ def evaluate_model(
     grasps_in_mask: bool = False,
     single_object: bool = False,
     refine_masks: bool = False,
+    mask_axis_angles: bool = False,
     mirror_tta: bool = False,
     mask_threshold: float = MASK_THRESHOLD,
     grasp_threshold: float = 0.4,
@@ -74,7 +75,9 @@ def evaluate_model(
     by_type, by_clutter}`` with fractions in [0, 1]; ``by_clutter`` is present when the frames' meta
     sidecars say their ``setting`` (isolated | cluttered), as the generator writes them. Writes
     ``overlays`` PNGs to ``overlay_dir``, evenly spread over the set. ``refine_masks`` refines each
-    mask along the original frame's colour edges, as the predictor does (``geolang_core.mask_refine``)."""
+    mask along the original frame's colour edges, as the predictor does (``geolang_core.mask_refine``).
+    ``mask_axis_angles`` turns the grasps on the predicted mask to close across its short axis
+    (``geolang_core.grasp.close_across_mask_axis``)."""
     device = torch.device(device)
     if limit and limit < len(dataset):
         dataset = Subset(dataset, range(int(limit)))
@@ -117,6 +120,7 @@ def evaluate_model(
                     grasps_in_mask=grasps_in_mask,
                     single_object=single_object,
                     refine_rgb=_frame(root, batch['scene_id'][i]) if refine_masks else None,
+                    mask_axis_angles=mask_axis_angles,
                 )
                 gt_mask, gt_grasps = batch['orig_mask'][i], batch['grasps'][i]
                 expr_type = batch['expr_type'][i]

@@ -349,6 +349,45 @@ def centre_on_long_axis(
     return replace(rect, cx=float(moved[0]), cy=float(moved[1]))
 
 
+# Chosen on synth_train2k multiple/val (400 expressions): 1.1 / 1.3 / 1.6 / 2.0 gave J@1 62.2 / 62.8 /
+# 61.0 / 60.8 against 60.2 with the angle map alone.
+MASK_AXIS_ELONGATION = 1.3
+
+
+def close_across_mask_axis(
+    rects: list[GraspRect], mask: np.ndarray, elongation: float = MASK_AXIS_ELONGATION
+) -> list[GraspRect]:
+    """Turn the grasps centred on the target to close across its silhouette's short axis.
+
+    The model's angle map is the weakest of its outputs (on synthetic multiple/test a third of the
+    J@1 misses are grasps on the right object at the wrong angle); the target mask's principal axes
+    are a steadier cue for a parallel-jaw grasp. When the mask's spread along its long axis is at
+    least ``elongation`` times that along its short axis (standard deviations), every grasp whose
+    centre lies on the mask is turned to close along the short axis; other grasps, and masks that
+    are rounder or of fewer than 10 pixels, keep their angles. Positions, widths and order stay.
+    """
+    mask = np.asarray(mask, bool)
+    if mask.ndim != 2:
+        raise ValueError(f'mask must be H x W; got shape {mask.shape}')
+    if not elongation >= 1.0:
+        raise ValueError(f'elongation must be >= 1, got {elongation}')
+    rows, cols = np.nonzero(mask)
+    if len(rows) < 10 or not rects:
+        return list(rects)
+    _centroid, major = _long_axis(np.stack([cols, rows], axis=1).astype(np.float64), elongation)
+    if major is None:
+        return list(rects)
+    minor = np.array([-major[1], major[0]])
+    angle = float(wrap_angle(math.atan2(-minor[1], minor[0])))  # image v points down
+    height, width = mask.shape
+    out = []
+    for rect in rects:
+        col, row = round(rect.cx), round(rect.cy)
+        on_target = 0 <= row < height and 0 <= col < width and bool(mask[row, col])
+        out.append(replace(rect, angle_rad=angle) if on_target else rect)
+    return out
+
+
 def lies_across_view(points: np.ndarray, elongation: float = 2.0, max_cos: float = 0.5) -> bool:
     """Whether camera-frame points (N, 3) of a target make a long shape lying across the view.
 

@@ -43,8 +43,10 @@ from geolang_core.data.letterbox import (
     warp_rgb,
 )
 from geolang_core.grasp import (
+    MASK_AXIS_ELONGATION,
     GraspRect,
     centre_on_long_axis,
+    close_across_mask_axis,
     decode_grasps,
     fit_opening_to_mask,
     lies_across_view,
@@ -263,6 +265,7 @@ def decode_sample(
     grasps_in_mask: bool = False,
     single_object: bool = False,
     refine_rgb: np.ndarray | None = None,
+    mask_axis_angles: bool = False,
 ) -> tuple[np.ndarray, list[GraspRect]]:
     """One sample's raw outputs (maps (1, h, w) or (h, w)) -> (mask probability H x W at the original
     resolution, up to ``top_n`` grasps best first in original pixels). Grasp peaks are only sought where
@@ -270,8 +273,9 @@ def decode_sample(
     ``grasps_in_mask``. ``refine_rgb`` (the original H x W x 3 frame) refines the probability along its
     colour edges first (``geolang_core.mask_refine``). ``single_object`` keeps only the mask's strongest
     connected component (``geolang_core.target_mask``): the probability of the other components is set
-    to 0, and grasps in the mask are sought on that component only. Shared by the predictor and
-    ``geolang eval``."""
+    to 0, and grasps in the mask are sought on that component only. ``mask_axis_angles`` turns the
+    grasps centred on the final mask to close across its short axis
+    (``geolang_core.grasp.close_across_mask_axis``). Shared by the predictor and ``geolang eval``."""
     inverse = np.asarray(inverse, np.float64)
     prob = raw = mask_probability(outputs['mask'], inverse, orig_hw, input_size)
     if refine_rgb is not None:
@@ -311,6 +315,8 @@ def decode_sample(
         top_n=top_n,
         inverse=inverse,
     )
+    if mask_axis_angles:
+        rects = close_across_mask_axis(rects, prob > mask_threshold)
     return prob, rects
 
 
@@ -413,6 +419,9 @@ class GeoLanGPredictor:
         object (``geolang_core.target_mask``); False = the mask as the model gives it.
       refine_mask: refine the mask along the frame's colour edges before that (a colour-guided
         filter, ``geolang_core.mask_refine``): the model's stride-4 mask is blurred at object borders.
+      mask_axis_angles: when the target lies across the view (its 3-D points long, and not along the
+        optical axis), turn the grasps on it to close across its silhouette's short axis
+        (``geolang_core.grasp.close_across_mask_axis``); False = the angle map as decoded.
       depth_radius: half-size of the depth window at each grasp centre, original pixels.
       fit_opening: widen each grasp to clear the predicted target along its closing line and centre
         it there (``geolang_core.grasp.fit_opening_to_mask``); False = the width map as decoded.
@@ -437,6 +446,7 @@ class GeoLanGPredictor:
         grasps_in_mask: bool = True,
         single_object: bool = True,
         refine_mask: bool = True,
+        mask_axis_angles: bool = True,
         depth_radius: int = 3,
         fit_opening: bool = True,
         centre_long_objects: bool = True,
@@ -460,6 +470,7 @@ class GeoLanGPredictor:
         self.grasps_in_mask, self.depth_radius = bool(grasps_in_mask), int(depth_radius)
         self.fit_opening, self.single_object = bool(fit_opening), bool(single_object)
         self.refine_mask = bool(refine_mask)
+        self.mask_axis_angles = bool(mask_axis_angles)
         self.centre_long_objects = bool(centre_long_objects)
         self.mirror_tta = bool(mirror_tta)
         if max_opening_m is not None and not max_opening_m > 0:
@@ -566,6 +577,10 @@ class GeoLanGPredictor:
                 refine_rgb=rgb if self.refine_mask else None,
             )
             mask = prob > self.mask_threshold
+            if self.mask_axis_angles and _lies_across_view(mask, depth_m, intrinsics, MASK_AXIS_ELONGATION):
+                # Only a target lying across the view: an upright bottle's silhouette is long because
+                # the camera sees its side at a tilt, and says nothing about how to close on it.
+                rects = close_across_mask_axis(rects, mask)
             if self.fit_opening:
                 # Once per frame: only a long target lying across the view (in 3D) gets its grasps
                 # slid to the middle; an upright bottle's silhouette is long too, seen at a tilt, and
@@ -592,10 +607,13 @@ class GeoLanGPredictor:
         return prediction
 
 
-def _lies_across_view(mask: np.ndarray, depth_m: np.ndarray, intrinsics: CameraIntrinsics) -> bool:
+def _lies_across_view(
+    mask: np.ndarray, depth_m: np.ndarray, intrinsics: CameraIntrinsics, elongation: float = 2.0
+) -> bool:
     """``geolang_core.grasp.lies_across_view`` of the target's camera-frame points."""
     v, u = np.nonzero(mask & np.isfinite(depth_m) & (depth_m > 0))
-    return lies_across_view(intrinsics.backproject(u.astype(float), v.astype(float), depth_m[v, u]))
+    points = intrinsics.backproject(u.astype(float), v.astype(float), depth_m[v, u])
+    return lies_across_view(points, elongation=elongation)
 
 
 def _judge(p: Prediction) -> None:

@@ -171,3 +171,15 @@ def test_refined_masks_sharpen_the_oracles_soft_edges(dataset_root):
     refined = evaluate_model(oracle, dataset, progress=False, single_object=True, refine_masks=True)
     assert refined['iou'] > plain['iou'] and refined['iou'] > 0.95, (plain['iou'], refined['iou'])
     assert refined['j1'] == plain['j1'] == 1.0  # grasps are decoded anywhere, as before
+
+
+def test_mask_axis_angles_turn_only_grasps_on_elongated_targets(dataset_root):
+    dataset = OCIDVLGDataset(dataset_root, 'multiple', 'test', input_size=320)
+    summary = evaluate_model(
+        OracleModel(dataset), dataset, progress=False, single_object=True, mask_axis_angles=True
+    )
+    # The blue box (80 x 100 px, axes 1.25 apart, under 1.3) keeps the oracle's 45 degrees: a hit. The
+    # green box (60 x 80 px, 1.33) is turned to close across its width, at 0 degrees, 45 from its
+    # annotated -45 degree grasp: the cost of the cue on a box grasped along its diagonal.
+    assert summary['j1'] == 0.5
+    assert summary['top1'] == {'hit': 1, 'no_grasp': 0, 'off_target': 0, 'angle': 1, 'placement': 0}

@@ -13,6 +13,7 @@ from geolang_core.data.targets import grasp_target_maps, letterbox_targets
 from geolang_core.grasp import (
     GraspRect,
     centre_on_long_axis,
+    close_across_mask_axis,
     decode_from_outputs,
     decode_grasps,
     find_peaks,
@@ -210,6 +211,53 @@ def test_centre_on_long_axis_slides_a_stick_grasp_to_its_middle():
         centre_on_long_axis(near_end, mask, elongation=0.5)
 
 
+def _closing_direction(rect: GraspRect) -> np.ndarray:
+    # The unit image vector from one jaw to the other: the first corner pair's long edge.
+    p = rect.corners()
+    edge = p[1] - p[0] if np.linalg.norm(p[1] - p[0]) > np.linalg.norm(p[2] - p[1]) else p[2] - p[1]
+    return edge / np.linalg.norm(edge)
+
+
+def test_close_across_mask_axis_turns_grasps_on_a_long_target_to_its_short_axis():
+    rows, cols = np.mgrid[0:200, 0:200]
+    # A 120 x 24 px bar along the image diagonal u = v (down and to the right).
+    along = ((cols - 100) + (rows - 100)) / math.sqrt(2)
+    across = ((cols - 100) - (rows - 100)) / math.sqrt(2)
+    bar = (np.abs(along) < 60) & (np.abs(across) < 12)
+    on_bar = GraspRect(120.0, 120.0, 40.0, 20.0, 0.0, 0.9)
+    off_bar = GraspRect(20.0, 180.0, 40.0, 20.0, 0.3, 0.5)
+    turned, kept = close_across_mask_axis([on_bar, off_bar], bar)
+    # The jaws now close across the bar, perpendicular to its long axis (1, 1) / sqrt(2).
+    closing = _closing_direction(turned)
+    assert abs(closing @ np.array([1.0, 1.0]) / math.sqrt(2)) == pytest.approx(0.0, abs=1e-6)
+    assert turned.angle_deg == pytest.approx(45.0)  # (1, -1) in the image is 45 deg with v up
+    assert (turned.cx, turned.cy, turned.w, turned.h, turned.quality) == (120.0, 120.0, 40.0, 20.0, 0.9)
+    assert kept is off_bar  # not on the target: its own angle
+    # An upright bar: the jaws close along u (angle 0).
+    upright = np.zeros((200, 200), bool)
+    upright[40:160, 90:110] = True
+    (vertical,) = close_across_mask_axis([GraspRect(100.0, 70.0, 30.0, 20.0, 1.2)], upright)
+    assert vertical.angle_rad == pytest.approx(0.0, abs=1e-9)
+
+
+def test_close_across_mask_axis_leaves_round_targets_and_checks_its_input():
+    disc = np.hypot(*np.mgrid[-50:50, -50:50]) < 30
+    rect = GraspRect(50.0, 50.0, 30.0, 20.0, 0.7)
+    assert close_across_mask_axis([rect], disc) == [rect]
+    # A box 1.25 times longer than wide is under the default elongation of 1.3, but not under 1.2.
+    box = np.zeros((100, 100), bool)
+    box[30:70, 25:75] = True  # 50 wide (u), 40 tall (v)
+    assert close_across_mask_axis([rect], box) == [rect]
+    (turned,) = close_across_mask_axis([rect], box, elongation=1.2)
+    assert abs(turned.angle_rad) == pytest.approx(math.pi / 2)
+    assert close_across_mask_axis([], box) == []
+    assert close_across_mask_axis([rect], np.zeros((100, 100), bool)) == [rect]
+    with pytest.raises(ValueError, match='elongation'):
+        close_across_mask_axis([rect], box, elongation=0.9)
+    with pytest.raises(ValueError, match='H x W'):
+        close_across_mask_axis([rect], box[None])
+
+
 def test_lies_across_view_tells_a_lying_stick_from_an_upright_bottle():
     rng = np.random.default_rng(0)
     along = np.linspace(-0.09, 0.09, 200)
@@ -223,3 +271,27 @@ def test_lies_across_view_tells_a_lying_stick_from_an_upright_bottle():
     disc = np.stack([0.03 * rng.standard_normal(200), 0.03 * rng.standard_normal(200), np.full(200, 0.4)], 1)
     assert not lies_across_view(disc)  # round: not elongated
     assert not lies_across_view(stick[:5])  # too few points
+
+
+def test_decode_sample_turns_grasps_across_the_final_masks_short_axis():
+    from geolang_core.data.letterbox import letterbox_affine
+    from geolang_core.predictor import decode_sample
+
+    size = 128
+    logits = torch.full((size, size), -6.0)
+    logits[56:72, 20:108] = 6.0  # a bar along u
+    quality = torch.full((size, size), -6.0)
+    quality[62:66, 60:68] = 3.0
+    outputs = {
+        'mask': logits,
+        'quality': quality,
+        'sin': torch.zeros(size, size),  # the angle map says 0: closing along the bar
+        'cos': torch.ones(size, size),
+        'width': torch.zeros(size, size),
+    }
+    _, inverse = letterbox_affine((size, size), size)
+    _, plain = decode_sample(outputs, inverse, (size, size), size, single_object=True)
+    _, turned = decode_sample(outputs, inverse, (size, size), size, single_object=True, mask_axis_angles=True)
+    assert plain and plain[0].angle_rad == pytest.approx(0.0, abs=1e-6)
+    assert len(turned) == len(plain) and abs(turned[0].angle_rad) == pytest.approx(math.pi / 2)
+    assert (turned[0].cx, turned[0].cy) == (plain[0].cx, plain[0].cy)

@@ -105,10 +105,11 @@ class BlobModel(nn.Module):
     """A stand-in network: the target is a square in the middle of the input, with one grasp peak at its
     centre (angle ``angle``, width 0.3·100 px); it records whether two forwards ever overlapped."""
 
-    def __init__(self, input_size: int = 64, angle: float = 0.4) -> None:
+    def __init__(self, input_size: int = 64, angle: float = 0.4, long: bool = False) -> None:
         super().__init__()
         self.config = SimpleNamespace(input_size=input_size, max_tokens=6)
         self.angle, self.active, self.overlapped, self.calls = angle, 0, False, 0
+        self.long = long  # the target a bar along u, three times as long as high
 
     def tokenize(self, texts):
         ids = torch.tensor([[1 + (hash(w) % 100) for w in (t.split() + ['.'] * 6)[:6]] for t in texts])
@@ -126,7 +127,7 @@ class BlobModel(nn.Module):
         b, s = rgb.shape[0], self.config.input_size // 4
         yy, xx = torch.meshgrid(torch.arange(s), torch.arange(s), indexing='ij')
         c = (s - 1) / 2  # the input centre, between cells
-        inside = ((yy - c).abs() < s / 6) & ((xx - c).abs() < s / 6)
+        inside = ((yy - c).abs() < s / 6) & ((xx - c).abs() < (s / 2.5 if self.long else s / 6))
         quality = torch.exp(-((yy - c) ** 2 + (xx - c) ** 2) / 4.0)
         maps = {
             'mask': torch.where(inside, 8.0, -8.0),
@@ -185,6 +186,22 @@ def test_prediction_shapes_grasps_and_timings():
     assert fitted.width_m > best.width_m
     with pytest.raises(ValueError, match='max_opening_m'):
         GeoLanGPredictor(model=BlobModel(), max_opening_m=0.0)
+
+
+def test_grasps_on_a_lying_long_target_close_across_its_short_axis():
+    rgb, flat = _frame()
+    # The angle map says 0.4 rad; the bar lies on a table 0.5 m away, so its short axis (v) wins.
+    lying = GeoLanGPredictor(model=BlobModel(angle=0.4, long=True), fit_opening=False)
+    best = lying.predict(rgb, flat, K, 'the stick').best
+    assert abs(best.rect.angle_rad) == pytest.approx(math.pi / 2, abs=0.01)
+    plain = GeoLanGPredictor(model=BlobModel(angle=0.4, long=True), fit_opening=False, mask_axis_angles=False)
+    assert plain.predict(rgb, flat, K, 'the stick').best.rect.angle_rad == pytest.approx(0.4, abs=1e-4)
+    # The same silhouette with depth running from 0.3 to 1.3 m along it: a target standing up, seen
+    # at a tilt, whose long silhouette says nothing about how to close: the angle map stays.
+    u = np.arange(640, dtype=np.float32)
+    standing = np.broadcast_to(0.3 + np.clip((u - 120) / 400, 0, 1), (480, 640)).astype(np.float32)
+    kept = lying.predict(rgb, standing, K, 'the bottle').best
+    assert kept.rect.angle_rad == pytest.approx(0.4, abs=1e-4)
 
 
 def test_any_image_size_and_uint16_depth():

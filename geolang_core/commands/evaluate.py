@@ -42,6 +42,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="refine each mask along the frame's colour edges (a guided filter, as the predictor)",
     )
     parser.add_argument(
+        '--mask-axis-angles',
+        action='store_true',
+        help="turn grasps on the predicted mask to close across its silhouette's short axis "
+        '(the predictor also checks in 3-D that the target lies across the view)',
+    )
+    parser.add_argument(
         '--mirror-tta',
         action='store_true',
         help='also ask on the mirrored frame with left/right swapped and average (2x the compute)',
@@ -81,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
         grasps_in_mask=args.grasps_in_mask,
         single_object=args.single_object,
         refine_masks=args.refine_masks,
+        mask_axis_angles=args.mask_axis_angles,
         mirror_tta=args.mirror_tta,
         limit=args.limit,
         overlays=args.overlays,

@@ -36,6 +36,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the model's mask as decoded, without the colour-guided refinement",
     )
     parser.add_argument(
+        '--no-mask-axis-angles',
+        action='store_true',
+        help="the angle map's grasp angles, not turned across a lying target's short axis",
+    )
+    parser.add_argument(
         '--mirror-tta',
         action='store_true',
         help='also ask on the mirrored frame with left/right swapped and average (2x the model time)',
@@ -80,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
             grasp_threshold=args.grasp_threshold,
             mirror_tta=args.mirror_tta,
             refine_mask=not args.no_refine_mask,
+            mask_axis_angles=not args.no_mask_axis_angles,
         )
         prediction = predictor.predict(rgb, depth, intrinsics, args.query, depth_scale=args.depth_scale)
     except (FileNotFoundError, ValueError) as err:

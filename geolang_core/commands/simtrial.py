@@ -35,6 +35,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the model's mask as decoded, without the colour-guided refinement",
     )
     parser.add_argument(
+        '--no-mask-axis-angles',
+        action='store_true',
+        help="the angle map's grasp angles, not turned across a lying target's short axis",
+    )
+    parser.add_argument(
         '--mirror-tta',
         action='store_true',
         help='the predictor also asks on the mirrored frame with left/right swapped and averages',
@@ -70,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
                 max_opening_m=GRIPPER.max_opening,
                 mirror_tta=args.mirror_tta,
                 refine_mask=not args.no_refine_mask,
+                mask_axis_angles=not args.no_mask_axis_angles,
             )
         except (FileNotFoundError, ValueError) as err:
             print(f'geolang simtrial: {err}', file=sys.stderr)

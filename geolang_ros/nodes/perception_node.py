@@ -53,6 +53,7 @@ def build_predictor(params: PerceptionParameters) -> Any:
         'centre_long_objects': params.centre_long_objects,
         'single_object': params.single_object,
         'refine_mask': params.refine_mask,
+        'mask_axis_angles': params.mask_axis_angles,
         'mirror_tta': params.mirror_tta,
         'max_opening_m': params.gripper_max_opening,
     }

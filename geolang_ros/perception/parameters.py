@@ -46,6 +46,9 @@ class PerceptionParameters:
     # Redraw the mask's outline along the colour image's edges (a colour-guided filter,
     # geolang_core.mask_refine): the model decodes its mask at a quarter of its 256-pixel input.
     refine_mask: bool = True
+    # Turn the grasps on a target lying across the view to close across its silhouette's short axis
+    # (geolang_core.grasp.close_across_mask_axis): the model's angle map is its weakest output.
+    mask_axis_angles: bool = True
     # Also ask the model on the left-right mirrored frame, with left/right swapped in the query, and
     # average both answers (geolang_core.mirror_tta): about twice the model time per query.
     mirror_tta: bool = False
