@@ -43,8 +43,8 @@
     refine_mask: true
     # turn grasps on a target lying across the view to close across its silhouette's short axis
     mask_axis_angles: true
-    # also ask on the mirrored frame with left/right swapped and average (about 2x the model time)
-    mirror_tta: false
+    # also ask on the mirrored frame with left/right swapped and average (about 2x the model time; false halves it)
+    mirror_tta: true
     # the gripper's largest opening (m): a fitted grasp wider than this turns to the object's short side
     gripper_max_opening: 0.085
     # frame of the outputs when the colour header has no frame_id

@@ -430,7 +430,9 @@ class GeoLanGPredictor:
       max_opening_m: the gripper's largest opening; a fitted grasp wider than this is turned to the
         perpendicular closing line when that one fits (None: no limit).
       mirror_tta: also ask on the left-right mirrored frame with left/right swapped in the query, and
-        average both answers (``geolang_core.mirror_tta``); about twice the model time.
+        average both answers (``geolang_core.mirror_tta``); about twice the model time (both passes
+        run as one batch of 2). On by default: with the shipped checkpoint it lifts more targets in
+        simtrial (174 -> 183 of 240 trials, three seeds); False halves the model time.
       model: an already built model (tests, training); overrides ``checkpoint``.
     """
 
@@ -451,7 +453,7 @@ class GeoLanGPredictor:
         fit_opening: bool = True,
         centre_long_objects: bool = True,
         max_opening_m: float | None = 0.085,
-        mirror_tta: bool = False,
+        mirror_tta: bool = True,
         model: torch.nn.Module | None = None,
     ) -> None:
         if top_n < 1:

@@ -135,8 +135,20 @@ def test_the_mirror_pass_is_asked_the_swapped_query():
     assert xs.size > 0  # (no grasp: the stand-in has no quality peak)
     assert xs.max() < 320  # only the left square: the mirror pass agreed
     assert p.mask[240, 150] and not p.mask[240, 490]
-    plain = GeoLanGPredictor(model=SideModel(), single_object=False)
+    plain = GeoLanGPredictor(model=SideModel(), single_object=False, mirror_tta=False)
     np.testing.assert_array_equal(plain.predict(rgb, depth, K, 'the box on the left').mask, p.mask)
+
+
+def test_the_predictor_asks_the_mirrored_frame_by_default_and_once_without_it():
+    rgb, depth = _two_squares()
+    model = SideModel()
+    GeoLanGPredictor(model=model, single_object=False).predict(rgb, depth, K, 'the box on the left')
+    assert model.asked[-2:] == ['the box on the left', 'the box on the right']
+    once = SideModel()
+    GeoLanGPredictor(model=once, single_object=False, mirror_tta=False).predict(
+        rgb, depth, K, 'the box on the left'
+    )
+    assert 'the box on the right' not in once.asked and once.asked
 
 
 # --- a real (tiny, untrained) checkpoint ------------------------------------------------------------
@@ -144,7 +156,9 @@ def test_the_mirror_pass_is_asked_the_swapped_query():
 
 def test_predictor_with_mirror_tta_on_a_real_checkpoint(tiny_checkpoint):
     rgb, depth = _two_squares()
-    direct = GeoLanGPredictor(tiny_checkpoint, top_n=3).predict(rgb, depth, K, 'the left box')
+    direct = GeoLanGPredictor(tiny_checkpoint, top_n=3, mirror_tta=False).predict(
+        rgb, depth, K, 'the left box'
+    )
     with_mirror = GeoLanGPredictor(tiny_checkpoint, top_n=3, mirror_tta=True)
     mirrored = with_mirror.predict(rgb, depth, K, 'the left box')
     assert mirrored.mask.shape == direct.mask.shape == (480, 640)

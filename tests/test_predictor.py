@@ -159,7 +159,10 @@ def test_the_predictor_refines_the_mask_along_the_frames_colour_edges():
 
 def test_prediction_shapes_grasps_and_timings():
     # The decoded width, and the mask as decoded (a noise frame has no colour edges to refine along).
-    predictor = GeoLanGPredictor(model=BlobModel(angle=0.4), fit_opening=False, refine_mask=False)
+    # One pass: the stand-in's constant angle field is not what it would answer on a mirrored frame.
+    predictor = GeoLanGPredictor(
+        model=BlobModel(angle=0.4), fit_opening=False, refine_mask=False, mirror_tta=False
+    )
     rgb, depth = _frame()
     p = predictor.predict(rgb, depth, K, 'the red mug')
     assert p.success and p.error_code == ErrorCode.ERROR_NONE
@@ -181,7 +184,8 @@ def test_prediction_shapes_grasps_and_timings():
     assert set(data['grasps'][0]['rect']) == {'cx', 'cy', 'w', 'h', 'angle_deg'}
 
     # By default the opening is widened to clear the predicted target along the closing line.
-    fitted = GeoLanGPredictor(model=BlobModel(angle=0.4)).predict(rgb, depth, K, 'the red mug').best
+    fitted = GeoLanGPredictor(model=BlobModel(angle=0.4), mirror_tta=False)
+    fitted = fitted.predict(rgb, depth, K, 'the red mug').best
     assert fitted.rect.angle_rad == pytest.approx(0.4, abs=1e-4) and fitted.rect.w > 30.0
     assert fitted.width_m > best.width_m
     with pytest.raises(ValueError, match='max_opening_m'):
@@ -191,10 +195,12 @@ def test_prediction_shapes_grasps_and_timings():
 def test_grasps_on_a_lying_long_target_close_across_its_short_axis():
     rgb, flat = _frame()
     # The angle map says 0.4 rad; the bar lies on a table 0.5 m away, so its short axis (v) wins.
-    lying = GeoLanGPredictor(model=BlobModel(angle=0.4, long=True), fit_opening=False)
+    lying = GeoLanGPredictor(model=BlobModel(angle=0.4, long=True), fit_opening=False, mirror_tta=False)
     best = lying.predict(rgb, flat, K, 'the stick').best
     assert abs(best.rect.angle_rad) == pytest.approx(math.pi / 2, abs=0.01)
-    plain = GeoLanGPredictor(model=BlobModel(angle=0.4, long=True), fit_opening=False, mask_axis_angles=False)
+    plain = GeoLanGPredictor(
+        model=BlobModel(angle=0.4, long=True), fit_opening=False, mask_axis_angles=False, mirror_tta=False
+    )
     assert plain.predict(rgb, flat, K, 'the stick').best.rect.angle_rad == pytest.approx(0.4, abs=1e-4)
     # The same silhouette with depth running from 0.3 to 1.3 m along it: a target standing up, seen
     # at a tilt, whose long silhouette says nothing about how to close: the angle map stays.

@@ -41,9 +41,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the angle map's grasp angles, not turned across a lying target's short axis",
     )
     parser.add_argument(
-        '--mirror-tta',
+        '--no-mirror-tta',
         action='store_true',
-        help='also ask on the mirrored frame with left/right swapped and average (2x the model time)',
+        help='ask the model once, without the mirrored second pass (half the model time)',
     )
     parser.add_argument('--out', help='write an overlay PNG here')
     parser.add_argument('--json', action='store_true', help='print one JSON object as the last line')
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
             top_n=args.top_n,
             mask_threshold=args.mask_threshold,
             grasp_threshold=args.grasp_threshold,
-            mirror_tta=args.mirror_tta,
+            mirror_tta=not args.no_mirror_tta,
             refine_mask=not args.no_refine_mask,
             mask_axis_angles=not args.no_mask_axis_angles,
         )

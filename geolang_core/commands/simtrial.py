@@ -40,9 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the angle map's grasp angles, not turned across a lying target's short axis",
     )
     parser.add_argument(
-        '--mirror-tta',
+        '--no-mirror-tta',
         action='store_true',
-        help='the predictor also asks on the mirrored frame with left/right swapped and averages',
+        help='ask the model once, without the mirrored second pass (half the model time)',
     )
     parser.add_argument('--strip', help='write a PNG strip (before, overlay, after lift) here')
     parser.add_argument('--strip-trials', type=int, default=3, help='trials per setting in the strip')
@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
                 args.checkpoint,
                 args.device,
                 max_opening_m=GRIPPER.max_opening,
-                mirror_tta=args.mirror_tta,
+                mirror_tta=not args.no_mirror_tta,
                 refine_mask=not args.no_refine_mask,
                 mask_axis_angles=not args.no_mask_axis_angles,
             )

@@ -50,8 +50,9 @@ class PerceptionParameters:
     # (geolang_core.grasp.close_across_mask_axis): the model's angle map is its weakest output.
     mask_axis_angles: bool = True
     # Also ask the model on the left-right mirrored frame, with left/right swapped in the query, and
-    # average both answers (geolang_core.mirror_tta): about twice the model time per query.
-    mirror_tta: bool = False
+    # average both answers (geolang_core.mirror_tta): about twice the model time per query, and more
+    # targets found and lifted (simtrial). False halves the model time.
+    mirror_tta: bool = True
     # The gripper's largest opening (m; the Nova 2 driver's gripper_max_width): a fitted grasp wider
     # than this is turned to the perpendicular closing line when that one fits.
     gripper_max_opening: float = 0.085
