@@ -34,7 +34,9 @@ def _scene() -> tuple[np.ndarray, np.ndarray]:
 def predictor(tiny_checkpoint):
     from geolang_core.predictor import GeoLanGPredictor
 
-    predictor = GeoLanGPredictor(tiny_checkpoint)
+    # Without the mirrored pass: a random-weight model's quality peaks do not line up with its
+    # mirrored answer, so averaging the two drops them under the threshold (test_mirror_tta covers it).
+    predictor = GeoLanGPredictor(tiny_checkpoint, mirror_tta=False)
     predictor.warmup((SIZE, SIZE))
     return predictor
 
