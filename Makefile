@@ -44,8 +44,8 @@ eval-shipped: setup
 	$(VPY) -m geolang_core.cli synth --out data/synth_eval --scenes 150 --seed 777 --workers 2
 	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version multiple --split test
 	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version novel-instances --split test
-	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version multiple --split test --single-object --refine-masks --mask-axis-angles
-	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version novel-instances --split test --single-object --refine-masks --mask-axis-angles
+	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version multiple --split test --single-object --refine-masks --mask-axis-angles --mirror-tta
+	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version novel-instances --split test --single-object --refine-masks --mask-axis-angles --mirror-tta
 
 lint: setup
 	$(VENV)/bin/ruff check geolang_core geolang_ros tests launch

@@ -265,3 +265,14 @@ def test_init_from_starts_a_new_run_from_a_checkpoints_weights(dataset_root, tmp
                 resume=str(first),
             )
         )
+
+
+@pytest.mark.parametrize('name', sorted(p.name for p in (REPO / 'configs' / 'train').glob('*.yaml')))
+def test_every_training_recipe_loads_and_validates(name, dataset_root):
+    from geolang_core.model import apply_overrides, get_preset
+
+    config = load_config(REPO / 'configs' / 'train' / name, data=str(dataset_root))
+    config.validate()
+    # Overrides name real model-config fields: a typo in a recipe would otherwise surface only in a
+    # 95-minute run's first second on someone else's machine.
+    apply_overrides(get_preset(config.preset), config.model_overrides or {})
