@@ -330,15 +330,7 @@ def centre_on_long_axis(
     centroid; its place across the axis stays. Re-fit the opening afterwards. Other grasps, and
     masks of fewer than 10 pixels, are returned unchanged.
     """
-    mask = np.asarray(mask, bool)
-    if mask.ndim != 2:
-        raise ValueError(f'mask must be H x W; got shape {mask.shape}')
-    if not elongation >= 1.0:
-        raise ValueError(f'elongation must be >= 1, got {elongation}')
-    rows, cols = np.nonzero(mask)
-    if len(rows) < 10:
-        return rect
-    centroid, major = _long_axis(np.stack([cols, rows], axis=1).astype(np.float64), elongation)
+    centroid, major = _mask_long_axis(mask, elongation)
     if major is None:
         return rect
     closing = np.array([math.cos(rect.angle_rad), -math.sin(rect.angle_rad)])  # image v points down
@@ -367,14 +359,7 @@ def close_across_mask_axis(
     are rounder or of fewer than 10 pixels, keep their angles. Positions, widths and order stay.
     """
     mask = np.asarray(mask, bool)
-    if mask.ndim != 2:
-        raise ValueError(f'mask must be H x W; got shape {mask.shape}')
-    if not elongation >= 1.0:
-        raise ValueError(f'elongation must be >= 1, got {elongation}')
-    rows, cols = np.nonzero(mask)
-    if len(rows) < 10 or not rects:
-        return list(rects)
-    _centroid, major = _long_axis(np.stack([cols, rows], axis=1).astype(np.float64), elongation)
+    _centroid, major = _mask_long_axis(mask, elongation)
     if major is None:
         return list(rects)
     minor = np.array([-major[1], major[0]])
@@ -403,6 +388,20 @@ def lies_across_view(points: np.ndarray, elongation: float = 2.0, max_cos: float
         return False
     _centroid, major = _long_axis(points, elongation)
     return major is not None and abs(float(major[2])) <= max_cos  # major z: along the optical axis
+
+
+def _mask_long_axis(mask: np.ndarray, elongation: float) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``_long_axis`` of an H x W mask's pixel (x, y) coordinates, after checking the arguments;
+    (None, None) for masks of fewer than 10 pixels."""
+    mask = np.asarray(mask, bool)
+    if mask.ndim != 2:
+        raise ValueError(f'mask must be H x W; got shape {mask.shape}')
+    if not elongation >= 1.0:
+        raise ValueError(f'elongation must be >= 1, got {elongation}')
+    rows, cols = np.nonzero(mask)
+    if len(rows) < 10:
+        return None, None
+    return _long_axis(np.stack([cols, rows], axis=1).astype(np.float64), elongation)
 
 
 def _long_axis(points: np.ndarray, elongation: float) -> tuple[np.ndarray, np.ndarray | None]:

@@ -579,7 +579,8 @@ class GeoLanGPredictor:
                 refine_rgb=rgb if self.refine_mask else None,
             )
             mask = prob > self.mask_threshold
-            if self.mask_axis_angles and _lies_across_view(mask, depth_m, intrinsics, MASK_AXIS_ELONGATION):
+            points = _target_points(mask, depth_m, intrinsics)
+            if self.mask_axis_angles and lies_across_view(points, elongation=MASK_AXIS_ELONGATION):
                 # Only a target lying across the view: an upright bottle's silhouette is long because
                 # the camera sees its side at a tilt, and says nothing about how to close on it.
                 rects = close_across_mask_axis(rects, mask)
@@ -587,7 +588,7 @@ class GeoLanGPredictor:
                 # Once per frame: only a long target lying across the view (in 3D) gets its grasps
                 # slid to the middle; an upright bottle's silhouette is long too, seen at a tilt, and
                 # sliding along it would move the grasp off the bottle's top.
-                centre_on_axis = self.centre_long_objects and _lies_across_view(mask, depth_m, intrinsics)
+                centre_on_axis = self.centre_long_objects and lies_across_view(points)
                 rects = [self._fit_opening(r, mask, depth_m, intrinsics, centre_on_axis) for r in rects]
             grasps = [grasp_from_rect(r, depth_m, intrinsics, mask, self.depth_radius) for r in rects]
             grasps.sort(key=lambda g: not g.valid)  # stable: quality order within valid / invalid
@@ -609,13 +610,10 @@ class GeoLanGPredictor:
         return prediction
 
 
-def _lies_across_view(
-    mask: np.ndarray, depth_m: np.ndarray, intrinsics: CameraIntrinsics, elongation: float = 2.0
-) -> bool:
-    """``geolang_core.grasp.lies_across_view`` of the target's camera-frame points."""
+def _target_points(mask: np.ndarray, depth_m: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
+    """The target's camera-frame points (N, 3), from the mask's pixels with valid depth."""
     v, u = np.nonzero(mask & np.isfinite(depth_m) & (depth_m > 0))
-    points = intrinsics.backproject(u.astype(float), v.astype(float), depth_m[v, u])
-    return lies_across_view(points, elongation=elongation)
+    return intrinsics.backproject(u.astype(float), v.astype(float), depth_m[v, u])
 
 
 def _judge(p: Prediction) -> None:
