@@ -36,6 +36,8 @@
     fit_grasp_opening: true
     # slide a grasp across a long target (stick, lying bottle) to the middle of its long axis
     centre_long_objects: true
+    # fit each grasp in 3D to the part of the target above the fingertips (table plane from the depth)
+    fit_grasp_on_top: true
     # a query names one object: keep only the predicted mask's strongest connected component
     single_object: true
     # redraw the mask's outline along the colour edges (a colour-guided filter)

@@ -4,13 +4,15 @@ Grasps come back twice: as image rectangles (original pixels, the OCID-VLG / CRO
 ``geolang_core.grasp``) and as 4-DoF poses in the camera optical frame (x right, y down, z forward):
 
 * position: the median of the valid depth in a small window at the rectangle centre (restricted to the
-  predicted mask where it has enough valid pixels), back-projected through K;
+  predicted mask where it has enough valid pixels), back-projected through K; for a grasp fitted on
+  top (``fit_on_top``, the default), the point where the grasp's vertical meets the top of the part
+  of the target the fingers straddle, in that part's middle (``geolang_core.grasp_on_top``);
 * approach: the optical axis (+z); closing direction x = camera x rotated by ``yaw`` about +z, chosen
   so that it projects onto the rectangle's opening axis. The image angle is counter-clockwise on screen
   (towards -v) while a +z rotation turns +x towards +y (down), so with square pixels ``yaw = -angle``;
   in general ``yaw = atan2(-sin(angle) / fy, cos(angle) / fx)``;
 * opening width in metres: the rectangle's pixel width times depth over the focal length along the
-  opening axis.
+  opening axis (a grasp fitted on top: its fitted opening).
 
 This module never imports ROS; the perception node maps ``ErrorCode`` onto ``GraspResult.ERROR_*``.
 """
@@ -51,8 +53,10 @@ from geolang_core.grasp import (
     fit_opening_to_mask,
     lies_across_view,
 )
+from geolang_core.grasp_on_top import TopGrasp, component_at, fit_grasp_on_top, surface_components
 from geolang_core.mask_refine import refine_mask
 from geolang_core.mirror_tta import forward_mirrored
+from geolang_core.support_plane import fit_support_plane
 from geolang_core.target_mask import strongest_component
 from geolang_core.transforms import make_transform, rotation_about_z
 
@@ -216,6 +220,16 @@ def grasp_from_rect(
     quality = float(rect.quality) if rect.quality is not None else 0.0
     pose = grasp_pose(np.nan_to_num(position), yaw)
     return Grasp(rect, quality, np.asarray(position, float), yaw, width, z, valid, pose)
+
+
+def grasp_on_top(fitted: TopGrasp, intrinsics: CameraIntrinsics) -> Grasp:
+    """A camera-frame grasp fitted in 3D (``geolang_core.grasp_on_top``): its point on the target's
+    top and its opening, and the yaw of its rectangle."""
+    rect, position = fitted.rect, np.asarray(fitted.position_m, float)
+    yaw = image_angle_to_yaw(float(rect.angle_rad), intrinsics)
+    quality = float(rect.quality) if rect.quality is not None else 0.0
+    pose = grasp_pose(position, yaw)
+    return Grasp(rect, quality, position, yaw, float(fitted.opening_m), float(position[2]), True, pose)
 
 
 def rect_to_dict(rect: GraspRect) -> dict[str, float]:
@@ -433,6 +447,10 @@ class GeoLanGPredictor:
         average both answers (``geolang_core.mirror_tta``); about twice the model time (both passes
         run as one batch of 2). On by default: with the shipped checkpoint it lifts more targets in
         simtrial (174 -> 183 of 240 trials, three seeds); False halves the model time.
+      fit_on_top: with ``fit_opening``, fit each grasp in 3D to the part of the target its fingertips
+        straddle, above the table plane found in the depth (``geolang_core.grasp_on_top``): an upright
+        object's silhouette, seen at a tilt, is wider and longer than its top, and its middle lies on
+        the side wall. Falls back to the silhouette fit when no table plane is found.
       model: an already built model (tests, training); overrides ``checkpoint``.
     """
 
@@ -454,6 +472,7 @@ class GeoLanGPredictor:
         centre_long_objects: bool = True,
         max_opening_m: float | None = 0.085,
         mirror_tta: bool = True,
+        fit_on_top: bool = True,
         model: torch.nn.Module | None = None,
     ) -> None:
         if top_n < 1:
@@ -475,6 +494,7 @@ class GeoLanGPredictor:
         self.mask_axis_angles = bool(mask_axis_angles)
         self.centre_long_objects = bool(centre_long_objects)
         self.mirror_tta = bool(mirror_tta)
+        self.fit_on_top = bool(fit_on_top)
         if max_opening_m is not None and not max_opening_m > 0:
             raise ValueError(f'max_opening_m must be > 0 or None, got {max_opening_m}')
         self.max_opening_m = None if max_opening_m is None else float(max_opening_m)
@@ -502,6 +522,28 @@ class GeoLanGPredictor:
             return fitted
         # The object's width at the new centre may differ: fit the opening again there.
         return fit_opening_to_mask(centred, mask, max_opening_px=limit_px)
+
+    def _fit_grasp(
+        self,
+        rect: GraspRect,
+        mask: np.ndarray,
+        surfaces: np.ndarray | None,
+        plane: Any,
+        depth_m: np.ndarray,
+        intrinsics: CameraIntrinsics,
+        centre_on_axis: bool,
+    ) -> GraspRect | TopGrasp:
+        # A long target lying across the view keeps the silhouette fit, which slides the grasp to
+        # the middle of its long axis; the straddled part's middle, near the grasp, would not.
+        if plane is not None and surfaces is not None and not centre_on_axis:
+            # Only the surface the grasp starts on: a mask that spills onto a neighbour must not pull
+            # the grasp onto the neighbour's top.
+            surface = component_at(surfaces, rect.cx, rect.cy)
+            points = _target_points(surface, depth_m, intrinsics)
+            on_top = fit_grasp_on_top(rect, points, plane, intrinsics, max_opening_m=self.max_opening_m)
+            if on_top is not None:
+                return on_top
+        return self._fit_opening(rect, mask, depth_m, intrinsics, centre_on_axis)
 
     def warmup(self, size: tuple[int, int] = (480, 640)) -> float:
         """Run one dummy query (first-call allocations, lazy imports); returns its wall time in ms."""
@@ -589,8 +631,20 @@ class GeoLanGPredictor:
                 # slid to the middle; an upright bottle's silhouette is long too, seen at a tilt, and
                 # sliding along it would move the grasp off the bottle's top.
                 centre_on_axis = self.centre_long_objects and lies_across_view(points)
-                rects = [self._fit_opening(r, mask, depth_m, intrinsics, centre_on_axis) for r in rects]
-            grasps = [grasp_from_rect(r, depth_m, intrinsics, mask, self.depth_radius) for r in rects]
+                plane = surfaces = None
+                if self.fit_on_top and rects and not centre_on_axis:
+                    plane = fit_support_plane(depth_m, intrinsics, exclude=mask)
+                    surfaces = surface_components(mask, depth_m)
+                rects = [
+                    self._fit_grasp(r, mask, surfaces, plane, depth_m, intrinsics, centre_on_axis)
+                    for r in rects
+                ]
+            grasps = [
+                grasp_on_top(r, intrinsics)
+                if isinstance(r, TopGrasp)
+                else grasp_from_rect(r, depth_m, intrinsics, mask, self.depth_radius)
+                for r in rects
+            ]
             grasps.sort(key=lambda g: not g.valid)  # stable: quality order within valid / invalid
             t4 = time.perf_counter()
         timings.update(

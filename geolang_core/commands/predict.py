@@ -45,6 +45,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action='store_true',
         help='ask the model once, without the mirrored second pass (half the model time)',
     )
+    parser.add_argument(
+        '--no-fit-on-top',
+        action='store_true',
+        help="fit each grasp to the target's silhouette, not in 3D to the part above the fingertips",
+    )
     parser.add_argument('--out', help='write an overlay PNG here')
     parser.add_argument('--json', action='store_true', help='print one JSON object as the last line')
 
@@ -86,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
             mirror_tta=not args.no_mirror_tta,
             refine_mask=not args.no_refine_mask,
             mask_axis_angles=not args.no_mask_axis_angles,
+            fit_on_top=not args.no_fit_on_top,
         )
         prediction = predictor.predict(rgb, depth, intrinsics, args.query, depth_scale=args.depth_scale)
     except (FileNotFoundError, ValueError) as err:

@@ -44,6 +44,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action='store_true',
         help='ask the model once, without the mirrored second pass (half the model time)',
     )
+    parser.add_argument(
+        '--no-fit-on-top',
+        action='store_true',
+        help="fit each grasp to the target's silhouette, not in 3D to the part above the fingertips",
+    )
     parser.add_argument('--strip', help='write a PNG strip (before, overlay, after lift) here')
     parser.add_argument('--strip-trials', type=int, default=3, help='trials per setting in the strip')
     parser.add_argument('--records', help='write one JSON line per trial here')
@@ -76,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
                 mirror_tta=not args.no_mirror_tta,
                 refine_mask=not args.no_refine_mask,
                 mask_axis_angles=not args.no_mask_axis_angles,
+                fit_on_top=not args.no_fit_on_top,
             )
         except (FileNotFoundError, ValueError) as err:
             print(f'geolang simtrial: {err}', file=sys.stderr)

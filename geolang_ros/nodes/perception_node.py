@@ -51,6 +51,7 @@ def build_predictor(params: PerceptionParameters) -> Any:
         'top_n': params.top_n,
         'fit_opening': params.fit_grasp_opening,
         'centre_long_objects': params.centre_long_objects,
+        'fit_on_top': params.fit_grasp_on_top,
         'single_object': params.single_object,
         'refine_mask': params.refine_mask,
         'mask_axis_angles': params.mask_axis_angles,

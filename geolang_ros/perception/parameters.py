@@ -41,6 +41,10 @@ class PerceptionParameters:
     # With fit_grasp_opening: slide a grasp across a long target (a stick, a lying bottle) to the
     # middle of its long axis, where the object's weight does not twist it out of the fingers.
     centre_long_objects: bool = True
+    # With fit_grasp_opening: fit each grasp in 3D to the part of the target its fingertips straddle,
+    # above the table plane found in the depth (geolang_core.grasp_on_top); a tilted camera sees an
+    # upright object's side wall, which makes its silhouette wider than its top and moves the middle.
+    fit_grasp_on_top: bool = True
     # A query names one object: keep only the predicted mask's strongest connected component.
     single_object: bool = True
     # Redraw the mask's outline along the colour image's edges (a colour-guided filter,
