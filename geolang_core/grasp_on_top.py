@@ -23,7 +23,7 @@ import numpy as np
 
 from geolang_core.camera import CameraIntrinsics
 from geolang_core.grasp import GraspRect, wrap_angle
-from geolang_core.support_plane import SupportPlane
+from geolang_core.support_plane import SupportPlane, dot3
 
 # The annotator's gripper (``geolang_core.data.synth.physics.GRIPPER``): how far its fingertips reach
 # below an object's top, and the free space it leaves per side.
@@ -59,6 +59,7 @@ def fit_grasp_on_top(
     iterations: int = 4,
     min_height_m: float = 0.004,
     min_points: int = 10,
+    max_points: int = 5000,
 ) -> TopGrasp | None:
     """``rect`` re-centred and re-opened on the part of the target its fingertips straddle.
 
@@ -76,12 +77,15 @@ def fit_grasp_on_top(
     stay. The fingertip point and the opening come back with the rectangle (``TopGrasp``): a robot
     that puts its tool centre there closes on the straddled part. None when fewer than
     ``min_points`` points near the grasp stand higher than
-    ``min_height_m`` above the plane, or the rectangle's ray does not meet the table.
+    ``min_height_m`` above the plane, or the rectangle's ray does not meet the table. A target of
+    more than ``max_points`` points is thinned to every k-th one (a large box up close has 40k).
     """
     if iterations < 1:
         raise ValueError(f'iterations must be >= 1, got {iterations}')
     points = np.asarray(points, np.float64).reshape(-1, 3)
     points = points[np.isfinite(points).all(axis=1)]
+    if len(points) > max_points:  # every k-th point: the percentiles below need no more
+        points = points[:: math.ceil(len(points) / max_points)]
     heights = plane.height(points)
     above = heights > min_height_m
     if np.count_nonzero(above) < min_points:
@@ -141,7 +145,7 @@ def _fit_across(
 ) -> _Fit | None:
     """The grasp closing along ``closing``, from ``start``; None with too few points near it."""
     across = np.cross(plane.normal, closing)
-    along_x, along_y = points @ closing, points @ across
+    along_x, along_y = dot3(points, closing), dot3(points, across)  # not BLAS: see dot3
     mid_x, mid_y = float(start @ closing), float(start @ across)
     fitted = None  # (tip height, extent) of the last step that had enough points
     for _ in range(iterations):
@@ -237,10 +241,33 @@ def surface_components(mask: np.ndarray, depth_m: np.ndarray, max_step_m: float 
     return labels.astype(np.int32)
 
 
-def component_at(labels: np.ndarray, u: float, v: float) -> np.ndarray:
-    """The labelled component nearest pixel (u, v) (H x W bool); all False when nothing is labelled."""
-    rows, cols = np.nonzero(labels)
-    if not len(rows):
-        return np.zeros(labels.shape, bool)
-    nearest = int(np.argmin((cols - u) ** 2 + (rows - v) ** 2))
-    return labels == labels[rows[nearest], cols[nearest]]
+class TargetSurfaces:
+    """The target's depth-continuous surfaces (``surface_components``), and the camera-frame points
+    of each, found once per frame however many grasps ask."""
+
+    def __init__(
+        self, mask: np.ndarray, depth_m: np.ndarray, intrinsics: CameraIntrinsics, max_step_m: float = 0.01
+    ) -> None:
+        self.labels = surface_components(mask, depth_m, max_step_m)
+        self._depth = np.asarray(depth_m, np.float64)
+        self._intrinsics = intrinsics
+        self._rows, self._cols = np.nonzero(self.labels)
+        self._points: dict[int, np.ndarray] = {}
+
+    def label_at(self, u: float, v: float) -> int:
+        """The label of the surface nearest pixel (u, v); 0 when the target has none."""
+        if not len(self._rows):
+            return 0
+        nearest = int(np.argmin((self._cols - u) ** 2 + (self._rows - v) ** 2))
+        return int(self.labels[self._rows[nearest], self._cols[nearest]])
+
+    def points_at(self, u: float, v: float) -> np.ndarray:
+        """The camera-frame points (N, 3) of the surface nearest pixel (u, v); (0, 3) without one."""
+        label = self.label_at(u, v)
+        if label not in self._points:
+            rows, cols = np.nonzero(self.labels == label) if label else (np.zeros(0, int),) * 2
+            z = self._depth[rows, cols]
+            self._points[label] = self._intrinsics.backproject(
+                cols.astype(float), rows.astype(float), z
+            ).reshape(-1, 3)
+        return self._points[label]

@@ -53,7 +53,7 @@ from geolang_core.grasp import (
     fit_opening_to_mask,
     lies_across_view,
 )
-from geolang_core.grasp_on_top import TopGrasp, component_at, fit_grasp_on_top, surface_components
+from geolang_core.grasp_on_top import TargetSurfaces, TopGrasp, fit_grasp_on_top
 from geolang_core.mask_refine import refine_mask
 from geolang_core.mirror_tta import forward_mirrored
 from geolang_core.support_plane import fit_support_plane
@@ -527,7 +527,7 @@ class GeoLanGPredictor:
         self,
         rect: GraspRect,
         mask: np.ndarray,
-        surfaces: np.ndarray | None,
+        surfaces: TargetSurfaces | None,
         plane: Any,
         depth_m: np.ndarray,
         intrinsics: CameraIntrinsics,
@@ -538,8 +538,7 @@ class GeoLanGPredictor:
         if plane is not None and surfaces is not None and not centre_on_axis:
             # Only the surface the grasp starts on: a mask that spills onto a neighbour must not pull
             # the grasp onto the neighbour's top.
-            surface = component_at(surfaces, rect.cx, rect.cy)
-            points = _target_points(surface, depth_m, intrinsics)
+            points = surfaces.points_at(rect.cx, rect.cy)
             on_top = fit_grasp_on_top(rect, points, plane, intrinsics, max_opening_m=self.max_opening_m)
             if on_top is not None:
                 return on_top
@@ -634,7 +633,7 @@ class GeoLanGPredictor:
                 plane = surfaces = None
                 if self.fit_on_top and rects and not centre_on_axis:
                     plane = fit_support_plane(depth_m, intrinsics, exclude=mask)
-                    surfaces = surface_components(mask, depth_m)
+                    surfaces = TargetSurfaces(mask, depth_m, intrinsics)
                 rects = [
                     self._fit_grasp(r, mask, surfaces, plane, depth_m, intrinsics, centre_on_axis)
                     for r in rects

@@ -8,6 +8,7 @@ few milliseconds, with no calibration. Deterministic: the sampling uses a fixed 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,7 +27,7 @@ class SupportPlane:
 
     def height(self, points: np.ndarray) -> np.ndarray:
         """Heights (N,) above the plane of camera-frame points (N, 3)."""
-        return np.asarray(points, np.float64) @ self.normal + self.offset
+        return dot3(np.asarray(points, np.float64), self.normal) + self.offset
 
 
 def fit_support_plane(
@@ -60,12 +61,12 @@ def fit_support_plane(
             raise ValueError(f'exclude must be {depth_m.shape}, got {exclude.shape}')
         valid &= ~exclude
     rng = np.random.default_rng(seed)
-    v, u = np.nonzero(valid)
+    # A regular grid of about max_points of the valid pixels: cheap, and spread over the frame.
+    stride = max(1, math.ceil(math.sqrt(np.count_nonzero(valid) / max_points)))
+    v, u = np.nonzero(valid[::stride, ::stride])
+    v, u = v * stride, u * stride
     if len(v) < 50:
         return None
-    if len(v) > max_points:
-        keep = rng.choice(len(v), max_points, replace=False)
-        v, u = v[keep], u[keep]
     points = intrinsics.backproject(u.astype(float), v.astype(float), depth_m[v, u].astype(float))
 
     # Every candidate plane at once: (iterations, 3) normals through random triples.
@@ -81,19 +82,31 @@ def fit_support_plane(
     normals, offsets = normals[facing], offsets[facing]
     if not len(normals):
         return None
-    counts = (np.abs(points @ normals.T + offsets) <= inlier_m).sum(axis=0)
+    # Element-wise (dot3), not a matrix product: see dot3.
+    distances = dot3(points[:, None, :], normals[None])
+    counts = (np.abs(distances + offsets) <= inlier_m).sum(axis=0)
     best = int(np.argmax(counts))
     best_count = int(counts[best])
     if best_count < min_inlier_fraction * len(points):
         return None
-    best_inliers = np.abs(points @ normals[best] + offsets[best]) <= inlier_m
+    best_inliers = np.abs(dot3(points, normals[best]) + offsets[best]) <= inlier_m
 
     chosen = points[best_inliers]
     centroid = chosen.mean(axis=0)
-    normal = np.linalg.svd(chosen - centroid, full_matrices=False)[2][-1]
+    centred = chosen - centroid
+    normal = np.linalg.eigh(np.einsum('ni,nj->ij', centred, centred))[1][:, 0]  # least spread
     offset = -float(normal @ centroid)
     if offset < 0:
         normal, offset = -normal, -offset
     if normal[2] > max_normal_cos:
         return None
     return SupportPlane(normal, offset, best_count / len(points))
+
+
+def dot3(points: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """``points @ vectors`` over the last axis (length 3), element-wise: a BLAS product of this size
+    wakes OpenBLAS's thread pool, whose spinning threads then slowed the next model forward by
+    20-50 ms on a 2-core machine (the predictor runs one right after)."""
+    return (
+        points[..., 0] * vectors[..., 0] + points[..., 1] * vectors[..., 1] + points[..., 2] * vectors[..., 2]
+    )

@@ -15,7 +15,7 @@ from torch import nn
 from geolang_core.camera import CameraIntrinsics
 from geolang_core.data.letterbox import letterbox_affine, warp_mask
 from geolang_core.grasp import GraspRect
-from geolang_core.grasp_on_top import component_at, fit_grasp_on_top, surface_components
+from geolang_core.grasp_on_top import TargetSurfaces, fit_grasp_on_top, surface_components
 from geolang_core.predictor import GeoLanGPredictor
 from geolang_core.support_plane import fit_support_plane
 
@@ -225,12 +225,15 @@ def test_surfaces_split_at_depth_jumps_and_the_grasp_stays_on_its_own():
     depth = np.minimum(np.where(box, depth_box, np.inf), np.where(cyl, depth_cyl, np.inf))
     depth = np.where(np.isfinite(depth), depth, depth_box).astype(np.float32)  # the table elsewhere
     mask = box | cyl
-    labels = surface_components(mask, depth)
+    surfaces = TargetSurfaces(mask, depth, K)
     rows, cols = np.nonzero(box & ~cyl)
-    on_box = component_at(labels, float(cols.mean()), float(rows.mean()))
+    u, v = float(cols.mean()), float(rows.mean())
+    on_box = surfaces.labels == surfaces.label_at(u, v)
     assert on_box.any() and not (on_box & cyl & ~box).any()  # none of the cylinder's own pixels
     assert (on_box & box).sum() > 0.8 * (box & ~cyl).sum()
-    assert not component_at(np.zeros_like(labels), 10.0, 10.0).any()
+    np.testing.assert_allclose(surfaces.points_at(u, v), target_points(depth, on_box))
+    nothing = TargetSurfaces(np.zeros_like(mask), depth, K)
+    assert nothing.label_at(10.0, 10.0) == 0 and nothing.points_at(10.0, 10.0).shape == (0, 3)
     with pytest.raises(ValueError, match='same H x W'):
         surface_components(mask[:-1], depth)
 
