@@ -199,8 +199,10 @@ class FeedbackSplitter:
             if i < 0 or i >= limit:
                 return -1
             test = buf[i + _TEST_OFFSET : i + _TEST_OFFSET + 8]
+            # A TestValue not (fully) received yet may still complete this header, including one
+            # whose first byte has not arrived (a truncated frame's successor, read in pieces).
             if test == _TEST_BYTES[: len(test)] and (
-                len(test) == 8 or i + _TEST_OFFSET + len(test) == len(buf)
+                len(test) == 8 or i + _TEST_OFFSET + len(test) >= len(buf)
             ):
                 return i
             i += 1

@@ -104,6 +104,13 @@ def test_splitter_separates_a_truncated_frame_from_a_following_frame_with_a_dama
     assert _ids(FeedbackSplitter(), a[:900] + bytes(damaged) + c) == [3]
 
 
+def test_splitter_waits_for_the_testvalue_of_a_header_inside_a_truncated_frame():
+    # Found by the fuzz test below: packet 2 cut to 1410 bytes, and the read that ends 30 bytes into
+    # packet 3 stops before packet 3's TestValue (offset 48): packet 2's frame must not be taken.
+    a, b, c = _packets(3)
+    assert _ids(FeedbackSplitter(), a + b[:1410] + c, [1, 1, 1, 1, 2876]) == [1, 3]
+
+
 @settings(max_examples=60, deadline=None)
 @given(st.data())
 def test_fuzz_splitter_loses_only_damaged_packets(data):
