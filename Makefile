@@ -45,6 +45,7 @@ eval-shipped: setup
 	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version multiple --split test
 	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version novel-instances --split test
 	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version multiple --split test --single-object --refine-masks --mask-axis-angles --mirror-tta
+	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version multiple --split test --single-object --refine-masks --mask-axis-angles --mirror-tta --fit-grasps
 	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version novel-instances --split test --single-object --refine-masks --mask-axis-angles --mirror-tta
 
 lint: setup

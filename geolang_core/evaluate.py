@@ -18,8 +18,9 @@ import torch
 from torch.utils.data import DataLoader, Dataset, Subset
 from tqdm import tqdm
 
+from geolang_core.camera import CameraIntrinsics
 from geolang_core.data import collate
-from geolang_core.data.ocid_vlg import load_rgb, split_image_filename
+from geolang_core.data.ocid_vlg import load_depth, load_rgb, split_image_filename
 from geolang_core.metrics import MASK_THRESHOLD, SegGraspMeter
 from geolang_core.mirror_tta import forward_mirrored
 from geolang_core.overlay import render_overlay, save_png
@@ -63,6 +64,7 @@ def evaluate_model(
     refine_masks: bool = False,
     mask_axis_angles: bool = False,
     mirror_tta: bool = False,
+    fit_grasps: bool = False,
     mask_threshold: float = MASK_THRESHOLD,
     grasp_threshold: float = 0.4,
     limit: int = 0,
@@ -77,7 +79,10 @@ def evaluate_model(
     ``overlays`` PNGs to ``overlay_dir``, evenly spread over the set. ``refine_masks`` refines each
     mask along the original frame's colour edges, as the predictor does (``geolang_core.mask_refine``).
     ``mask_axis_angles`` turns the grasps on the predicted mask to close across its short axis
-    (``geolang_core.grasp.close_across_mask_axis``)."""
+    (``geolang_core.grasp.close_across_mask_axis``). ``fit_grasps`` fits the grasps to the final mask
+    as ``GeoLanGPredictor.fit_grasps`` does (the opening on top of the table plane in 3D, or on the
+    silhouette; the axis angles, if asked, only on a target lying across the view), from each
+    frame's depth and the intrinsics in its meta sidecar, with the annotating gripper's stroke."""
     device = torch.device(device)
     if limit and limit < len(dataset):
         dataset = Subset(dataset, range(int(limit)))
@@ -85,8 +90,22 @@ def evaluate_model(
     if n_total == 0:
         raise ValueError('evaluate: the dataset is empty')
     root = _dataset_root(dataset)
-    if refine_masks and root is None:
-        raise ValueError('evaluate: refine_masks needs a dataset with a root folder to read the frames from')
+    if (refine_masks or fit_grasps) and root is None:
+        raise ValueError(
+            'evaluate: refine_masks and fit_grasps need a dataset with a root folder to read the frames from'
+        )
+    fitter = None
+    if fit_grasps:
+        from geolang_core.data.synth.physics import GRIPPER
+        from geolang_core.predictor import GeoLanGPredictor
+
+        fitter = GeoLanGPredictor(
+            model=model,
+            device=str(device),
+            mask_threshold=mask_threshold,
+            mask_axis_angles=mask_axis_angles,
+            max_opening_m=GRIPPER.max_opening,
+        )
     overlay_at = (
         set(np.linspace(0, n_total - 1, overlays).round().astype(int).tolist()) if overlays > 0 else set()
     )
@@ -120,8 +139,13 @@ def evaluate_model(
                     grasps_in_mask=grasps_in_mask,
                     single_object=single_object,
                     refine_rgb=_frame(root, batch['scene_id'][i]) if refine_masks else None,
-                    mask_axis_angles=mask_axis_angles,
+                    # With fit_grasps the fitter turns the angles, after its 3-D check.
+                    mask_axis_angles=mask_axis_angles and fitter is None,
                 )
+                if fitter is not None:
+                    depth_m, intrinsics = _depth_and_intrinsics(root, batch['scene_id'][i], batch['meta'][i])
+                    fitted = fitter.fit_grasps(grasps, prob > mask_threshold, depth_m, intrinsics)
+                    grasps = [g.rect for g in fitted]
                 gt_mask, gt_grasps = batch['orig_mask'][i], batch['grasps'][i]
                 expr_type = batch['expr_type'][i]
                 record = meters['all'].update(prob, gt_mask, grasps, gt_grasps, expr_type)
@@ -186,6 +210,27 @@ def _dataset_root(dataset: Dataset) -> Path | None:
 def _frame(root: Path, image_filename: str) -> np.ndarray:
     seq_path, im_name = split_image_filename(image_filename)
     return load_rgb(root / seq_path / 'rgb' / im_name)
+
+
+def _depth_and_intrinsics(
+    root: Path, image_filename: str, meta: dict[str, Any] | None
+) -> tuple[np.ndarray, CameraIntrinsics]:
+    if not meta or 'intrinsics' not in meta:
+        raise ValueError(
+            f'evaluate: fit_grasps needs the camera intrinsics of {image_filename}, from its meta '
+            'sidecar (the generator writes one; OCID-VLG frames have none)'
+        )
+    k = meta['intrinsics']
+    intrinsics = CameraIntrinsics(
+        fx=float(k['fx']),
+        fy=float(k['fy']),
+        cx=float(k['cx']),
+        cy=float(k['cy']),
+        width=int(k['width']),
+        height=int(k['height']),
+    )
+    seq_path, im_name = split_image_filename(image_filename)
+    return load_depth(root / seq_path / 'depth' / im_name), intrinsics
 
 
 def _save_overlay(

@@ -544,6 +544,39 @@ class GeoLanGPredictor:
                 return on_top
         return self._fit_opening(rect, mask, depth_m, intrinsics, centre_on_axis)
 
+    def fit_grasps(
+        self, rects: list[GraspRect], mask: np.ndarray, depth_m: np.ndarray, intrinsics: CameraIntrinsics
+    ) -> list[Grasp]:
+        """The decoded rectangles on the final target ``mask`` -> camera-frame grasps, after this
+        predictor's geometric steps (axis angles, the opening fit on top or on the silhouette), valid
+        ones first. ``depth_m`` is metric depth at the mask's resolution. Shared by ``predict`` and
+        ``geolang eval --fit-grasps``."""
+        points = _target_points(mask, depth_m, intrinsics)
+        if self.mask_axis_angles and lies_across_view(points, elongation=MASK_AXIS_ELONGATION):
+            # Only a target lying across the view: an upright bottle's silhouette is long because
+            # the camera sees its side at a tilt, and says nothing about how to close on it.
+            rects = close_across_mask_axis(rects, mask)
+        if self.fit_opening:
+            # Once per frame: only a long target lying across the view (in 3D) gets its grasps
+            # slid to the middle; an upright bottle's silhouette is long too, seen at a tilt, and
+            # sliding along it would move the grasp off the bottle's top.
+            centre_on_axis = self.centre_long_objects and lies_across_view(points)
+            plane = surfaces = None
+            if self.fit_on_top and rects and not centre_on_axis:
+                plane = fit_support_plane(depth_m, intrinsics, exclude=mask)
+                surfaces = TargetSurfaces(mask, depth_m, intrinsics)
+            rects = [
+                self._fit_grasp(r, mask, surfaces, plane, depth_m, intrinsics, centre_on_axis) for r in rects
+            ]
+        grasps = [
+            grasp_on_top(r, intrinsics)
+            if isinstance(r, TopGrasp)
+            else grasp_from_rect(r, depth_m, intrinsics, mask, self.depth_radius)
+            for r in rects
+        ]
+        grasps.sort(key=lambda g: not g.valid)  # stable: quality order within valid / invalid
+        return grasps
+
     def warmup(self, size: tuple[int, int] = (480, 640)) -> float:
         """Run one dummy query (first-call allocations, lazy imports); returns its wall time in ms."""
         h, w = size
@@ -620,31 +653,7 @@ class GeoLanGPredictor:
                 refine_rgb=rgb if self.refine_mask else None,
             )
             mask = prob > self.mask_threshold
-            points = _target_points(mask, depth_m, intrinsics)
-            if self.mask_axis_angles and lies_across_view(points, elongation=MASK_AXIS_ELONGATION):
-                # Only a target lying across the view: an upright bottle's silhouette is long because
-                # the camera sees its side at a tilt, and says nothing about how to close on it.
-                rects = close_across_mask_axis(rects, mask)
-            if self.fit_opening:
-                # Once per frame: only a long target lying across the view (in 3D) gets its grasps
-                # slid to the middle; an upright bottle's silhouette is long too, seen at a tilt, and
-                # sliding along it would move the grasp off the bottle's top.
-                centre_on_axis = self.centre_long_objects and lies_across_view(points)
-                plane = surfaces = None
-                if self.fit_on_top and rects and not centre_on_axis:
-                    plane = fit_support_plane(depth_m, intrinsics, exclude=mask)
-                    surfaces = TargetSurfaces(mask, depth_m, intrinsics)
-                rects = [
-                    self._fit_grasp(r, mask, surfaces, plane, depth_m, intrinsics, centre_on_axis)
-                    for r in rects
-                ]
-            grasps = [
-                grasp_on_top(r, intrinsics)
-                if isinstance(r, TopGrasp)
-                else grasp_from_rect(r, depth_m, intrinsics, mask, self.depth_radius)
-                for r in rects
-            ]
-            grasps.sort(key=lambda g: not g.valid)  # stable: quality order within valid / invalid
+            grasps = self.fit_grasps(rects, mask, depth_m, intrinsics)
             t4 = time.perf_counter()
         timings.update(
             preprocess=(t1 - t0) * 1e3,

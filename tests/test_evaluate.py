@@ -183,3 +183,30 @@ def test_mask_axis_angles_turn_only_grasps_on_elongated_targets(dataset_root):
     # annotated -45 degree grasp: the cost of the cue on a box grasped along its diagonal.
     assert summary['j1'] == 0.5
     assert summary['top1'] == {'hit': 1, 'no_grasp': 0, 'off_target': 0, 'angle': 1, 'placement': 0}
+
+
+def test_fit_grasps_needs_each_frames_intrinsics(dataset_root):
+    dataset = OCIDVLGDataset(dataset_root, 'multiple', 'test', input_size=320)
+    with pytest.raises(ValueError, match='intrinsics'):
+        evaluate_model(OracleModel(dataset), dataset, progress=False, fit_grasps=True)
+
+
+def test_fit_grasps_opens_the_grasps_to_clear_the_target_as_the_predictor_does(tmp_path):
+    root = write_ocid_vlg_fixture(tmp_path / 'data')
+    intrinsics = {'fx': 433.0, 'fy': 433.0, 'cx': 320.0, 'cy': 240.0, 'width': 640, 'height': 480}
+    for seq, im in ((SEQ_A, IM_A), (SEQ_B, IM_B)):
+        path = root / seq / 'meta' / f'{Path(im).stem}.json'
+        path.parent.mkdir(parents=True, exist_ok=True)
+        meta = json.loads(path.read_text()) if path.is_file() else {}
+        path.write_text(json.dumps({**meta, 'intrinsics': intrinsics}))
+    dataset = OCIDVLGDataset(root, 'multiple', 'test', input_size=320)
+    plain = evaluate_model(OracleModel(dataset), dataset, progress=False, single_object=True)
+    fitted = evaluate_model(
+        OracleModel(dataset), dataset, progress=False, single_object=True, fit_grasps=True
+    )
+    assert plain['j1'] == 1.0
+    # The fixture's boxes stand 8 and 10 cm above a 600-mm table and are annotated with diagonal
+    # grasps narrower than the boxes; fitted on top, the jaws clear each box's top along that
+    # diagonal, so the rectangles grow past the annotations' IoU: right place and angle, wrong size.
+    assert fitted['j1'] == 0.0
+    assert fitted['top1'] == {'hit': 0, 'no_grasp': 0, 'off_target': 0, 'angle': 0, 'placement': 2}

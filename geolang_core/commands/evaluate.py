@@ -52,6 +52,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action='store_true',
         help='also ask on the mirrored frame with left/right swapped and average (2x the compute)',
     )
+    parser.add_argument(
+        '--fit-grasps',
+        action='store_true',
+        help='fit the grasps to the target as the predictor does (the opening, on top of the table '
+        'plane in 3D or on the silhouette; with --mask-axis-angles its 3-D check too); needs each '
+        "frame's depth and intrinsics (the generator's meta sidecars)",
+    )
     parser.add_argument('--overlays', type=int, default=0, metavar='K', help='save K overlay PNGs')
     parser.add_argument('--overlay-dir', default='eval_overlays', help='folder for the overlays')
     parser.add_argument('--json', action='store_true', help='print one JSON object as the last line')
@@ -89,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
         refine_masks=args.refine_masks,
         mask_axis_angles=args.mask_axis_angles,
         mirror_tta=args.mirror_tta,
+        fit_grasps=args.fit_grasps,
         limit=args.limit,
         overlays=args.overlays,
         overlay_dir=args.overlay_dir,
