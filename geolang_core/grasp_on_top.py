@@ -25,8 +25,9 @@ from geolang_core.camera import CameraIntrinsics
 from geolang_core.grasp import GraspRect, wrap_angle
 from geolang_core.support_plane import SupportPlane, dot3
 
-# The annotator's gripper (``geolang_core.data.synth.physics.GRIPPER``): how far its fingertips reach
-# below an object's top, and the free space it leaves per side.
+# How far the annotator's gripper reaches below an object's top (``GRIPPER.max_depth`` of
+# geolang_core.data.synth.physics, not imported: that package loads pybullet, which the predictor
+# does not need; a test keeps the two equal), and the least free space per side.
 FINGER_DEPTH_M = 0.035
 MIN_MARGIN_M = 0.006
 TOP_PERCENTILE = 97.0  # the object's top, robust to depth noise
@@ -147,7 +148,7 @@ def _fit_across(
     across = np.cross(plane.normal, closing)
     along_x, along_y = dot3(points, closing), dot3(points, across)  # not BLAS: see dot3
     mid_x, mid_y = float(start @ closing), float(start @ across)
-    fitted = None  # (tip height, extent) of the last step that had enough points
+    fitted = None  # (tip height, top height, extent) of the last step that had enough points
     for _ in range(iterations):
         near = (np.abs(along_x - mid_x) <= reach_m) & (np.abs(along_y - mid_y) <= band_m)
         if np.count_nonzero(near) < min_points:
@@ -228,15 +229,14 @@ def surface_components(mask: np.ndarray, depth_m: np.ndarray, max_step_m: float 
         raise ValueError(f'mask {mask.shape} and depth {depth.shape} must be the same H x W')
     valid = mask & np.isfinite(depth) & (depth > 0)
     d = np.where(valid, depth, np.nan)
+    # NaN compares False: holes cut nothing. A jump cuts the pixels on both of its sides.
+    down = np.abs(np.diff(d, axis=0)) > max_step_m
+    right = np.abs(np.diff(d, axis=1)) > max_step_m
     cut = np.zeros_like(valid)
-    for axis in (0, 1):
-        step = np.abs(np.diff(d, axis=axis)) > max_step_m  # NaN compares False: holes cut nothing
-        if axis == 0:
-            cut[:-1] |= step
-            cut[1:] |= step
-        else:
-            cut[:, :-1] |= step
-            cut[:, 1:] |= step
+    cut[:-1] |= down
+    cut[1:] |= down
+    cut[:, :-1] |= right
+    cut[:, 1:] |= right
     _count, labels = cv2.connectedComponents((valid & ~cut).astype(np.uint8), connectivity=4)
     return labels.astype(np.int32)
 

@@ -56,7 +56,7 @@ from geolang_core.grasp import (
 from geolang_core.grasp_on_top import TargetSurfaces, TopGrasp, fit_grasp_on_top
 from geolang_core.mask_refine import refine_mask
 from geolang_core.mirror_tta import forward_mirrored
-from geolang_core.support_plane import fit_support_plane
+from geolang_core.support_plane import SupportPlane, fit_support_plane
 from geolang_core.target_mask import strongest_component
 from geolang_core.transforms import make_transform, rotation_about_z
 
@@ -528,14 +528,12 @@ class GeoLanGPredictor:
         rect: GraspRect,
         mask: np.ndarray,
         surfaces: TargetSurfaces | None,
-        plane: Any,
+        plane: SupportPlane | None,
         depth_m: np.ndarray,
         intrinsics: CameraIntrinsics,
         centre_on_axis: bool,
     ) -> GraspRect | TopGrasp:
-        # A long target lying across the view keeps the silhouette fit, which slides the grasp to
-        # the middle of its long axis; the straddled part's middle, near the grasp, would not.
-        if plane is not None and surfaces is not None and not centre_on_axis:
+        if plane is not None and surfaces is not None:
             # Only the surface the grasp starts on: a mask that spills onto a neighbour must not pull
             # the grasp onto the neighbour's top.
             points = surfaces.points_at(rect.cx, rect.cy)
@@ -562,6 +560,8 @@ class GeoLanGPredictor:
             # sliding along it would move the grasp off the bottle's top.
             centre_on_axis = self.centre_long_objects and lies_across_view(points)
             plane = surfaces = None
+            # A long target lying across the view keeps the silhouette fit, which slides the grasp
+            # to the middle of its long axis; the straddled part's middle, near the grasp, would not.
             if self.fit_on_top and rects and not centre_on_axis:
                 plane = fit_support_plane(depth_m, intrinsics, exclude=mask)
                 surfaces = TargetSurfaces(mask, depth_m, intrinsics)

@@ -252,3 +252,10 @@ def test_surfaces_split_at_depth_jumps_and_the_grasp_stays_on_its_own():
     world = to_world(best.position_m, R, eye)
     assert world[2] == pytest.approx(0.03, abs=0.005)  # the box's top, not the cylinder's (14 cm)
     assert np.hypot(world[0], world[1] + 0.02) < 0.01
+
+
+def test_the_finger_depth_is_the_annotating_grippers():
+    from geolang_core.data.synth.physics import GRIPPER
+    from geolang_core.grasp_on_top import FINGER_DEPTH_M
+
+    assert GRIPPER.max_depth == FINGER_DEPTH_M
