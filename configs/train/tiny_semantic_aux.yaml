@@ -12,6 +12,9 @@
 # validation IoU / J@1 every 1000 steps 25/24, 34/28, 42/38, 53/45, 63/56, 66/60, 66/59 at the end. On the
 # fresh seed-777 set, --single-object, best_iou (the last step): multiple/test 65.7 IoU / 59.7 J@1,
 # novel-instances 67.0 / 62.5; simtrial grasps 34+24 (seed 2024) and 33+25 (seed 7) of 80.
+# Shipped again on 2026-12-19 with the budget raised to the allowed 100 min, on a 2-core EPYC with AVX512-BF16
+# (native bfloat16 autocast, ~2 steps/s), machine idle: 11886 steps; validation IoU / J@1 every 1000 steps
+# 24/23, 34/27, 45/39, 58/48, 59/49, 69/61, 70/64, 70/65, 72/65, 73/69, 75/72 (best_iou, step 11000), 74/71 at the end.
 loss: {fg_weight: 4.0, dice_weight: 1.0, quality_weight: 10.0, grasp_fg_weight: 20.0, semantic_weight: 0.5}
 version: multiple
 preset: geolang-tiny
@@ -32,6 +35,6 @@ val_every: 1000
 val_limit: 300
 workers: 1
 threads: 2
-time_budget_min: 95
+time_budget_min: 100
 log_every: 20
 device: cpu
