@@ -108,24 +108,24 @@ def fit_grasp_on_top(
     seen = intrinsics.project(points)
     start = points[int(np.argmin(np.sum((seen - centre_px) ** 2, axis=1)))]
 
+    # The same choice of side as ``geolang_core.grasp.fit_opening_to_mask`` makes in the image.
     fit_args = (points, heights, plane, start, finger_depth_m, reach_m, band_m, iterations, min_points)
-    fits = [_fit_across(closing, *fit_args)]
-    if fits[0] is None:
+    along = _fit_across(closing, *fit_args)
+    if along is None:
         return None
-    if max_opening_m is not None and _opening(fits[0].extent, margin, min_margin_m) > max_opening_m:
-        turned = _fit_across(np.cross(plane.normal, closing), *fit_args)
-        if turned is not None:
-            fits.append(turned)
-        roomy = [fit for fit in fits if _opening(fit.extent, margin, min_margin_m) <= max_opening_m]
-        if roomy:
-            return _to_top_grasp(
-                rect, roomy[0], _opening(roomy[0].extent, margin, min_margin_m), plane, intrinsics
-            )
-        # No side fits with the margin: open fully on the narrower side, if the object itself fits.
-        narrow = min(fits, key=lambda fit: fit.extent)
-        if narrow.extent < max_opening_m:
-            return _to_top_grasp(rect, narrow, float(max_opening_m), plane, intrinsics)
-    return _to_top_grasp(rect, fits[0], _opening(fits[0].extent, margin, min_margin_m), plane, intrinsics)
+    opening = _opening(along.extent, margin, min_margin_m)
+    if max_opening_m is None or opening <= max_opening_m:
+        return _to_top_grasp(rect, along, opening, plane, intrinsics)
+    across = _fit_across(np.cross(plane.normal, closing), *fit_args)
+    if across is not None:
+        across_opening = _opening(across.extent, margin, min_margin_m)
+        if across_opening <= max_opening_m:
+            return _to_top_grasp(rect, across, across_opening, plane, intrinsics)
+    # No side fits with the margin: open fully on the narrower side, if the object itself fits.
+    narrow = min((fit for fit in (along, across) if fit is not None), key=lambda fit: fit.extent)
+    if narrow.extent < max_opening_m:
+        return _to_top_grasp(rect, narrow, float(max_opening_m), plane, intrinsics)
+    return _to_top_grasp(rect, along, opening, plane, intrinsics)
 
 
 def _opening(extent: float, margin: float, min_margin_m: float) -> float:
