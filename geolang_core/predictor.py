@@ -53,7 +53,13 @@ from geolang_core.grasp import (
     fit_opening_to_mask,
     lies_across_view,
 )
-from geolang_core.grasp_on_top import TargetSurfaces, TopGrasp, fit_grasp_on_top
+from geolang_core.grasp_on_top import (
+    TargetSurfaces,
+    TopGrasp,
+    fit_grasp_on_top,
+    scene_obstacles,
+    standing_mask,
+)
 from geolang_core.mask_refine import refine_mask
 from geolang_core.mirror_tta import forward_mirrored
 from geolang_core.support_plane import SupportPlane, fit_support_plane
@@ -450,7 +456,11 @@ class GeoLanGPredictor:
       fit_on_top: with ``fit_opening``, fit each grasp in 3D to the part of the target its fingertips
         straddle, above the table plane found in the depth (``geolang_core.grasp_on_top``): an upright
         object's silhouette, seen at a tilt, is wider and longer than its top, and its middle lies on
-        the side wall. Falls back to the silhouette fit when no table plane is found.
+        the side wall. There the fit also chooses where and which way to close as the annotator
+        does: across the target where it is narrowest (a box's faces), with both fingers clear of
+        the scene's depth points (a round target turns away from a neighbour), on a hollow target's
+        wall when its middle is a hole or too wide (a torus, a cup), and at a long target's middle.
+        Falls back to the silhouette fit when no table plane is found.
       model: an already built model (tests, training); overrides ``checkpoint``.
     """
 
@@ -529,6 +539,8 @@ class GeoLanGPredictor:
         mask: np.ndarray,
         surfaces: TargetSurfaces | None,
         plane: SupportPlane | None,
+        standing: np.ndarray | None,
+        obstacles: np.ndarray | None,
         depth_m: np.ndarray,
         intrinsics: CameraIntrinsics,
         centre_on_axis: bool,
@@ -537,7 +549,15 @@ class GeoLanGPredictor:
             # Only the surface the grasp starts on: a mask that spills onto a neighbour must not pull
             # the grasp onto the neighbour's top.
             points = surfaces.points_at(rect.cx, rect.cy)
-            on_top = fit_grasp_on_top(rect, points, plane, intrinsics, max_opening_m=self.max_opening_m)
+            on_top = fit_grasp_on_top(
+                rect,
+                points,
+                plane,
+                intrinsics,
+                max_opening_m=self.max_opening_m,
+                target_mask=standing,
+                obstacles=obstacles,
+            )
             if on_top is not None:
                 return on_top
         return self._fit_opening(rect, mask, depth_m, intrinsics, centre_on_axis)
@@ -559,14 +579,20 @@ class GeoLanGPredictor:
             # slid to the middle; an upright bottle's silhouette is long too, seen at a tilt, and
             # sliding along it would move the grasp off the bottle's top.
             centre_on_axis = self.centre_long_objects and lies_across_view(points)
-            plane = surfaces = None
+            plane = surfaces = standing = obstacles = None
             # A long target lying across the view keeps the silhouette fit, which slides the grasp
             # to the middle of its long axis; the straddled part's middle, near the grasp, would not.
             if self.fit_on_top and rects and not centre_on_axis:
                 plane = fit_support_plane(depth_m, intrinsics, exclude=mask)
                 surfaces = TargetSurfaces(mask, depth_m, intrinsics)
+                if plane is not None:
+                    standing = standing_mask(mask, depth_m, intrinsics, plane)
+                    obstacles = scene_obstacles(mask, depth_m, intrinsics, plane)
             rects = [
-                self._fit_grasp(r, mask, surfaces, plane, depth_m, intrinsics, centre_on_axis) for r in rects
+                self._fit_grasp(
+                    r, mask, surfaces, plane, standing, obstacles, depth_m, intrinsics, centre_on_axis
+                )
+                for r in rects
             ]
         grasps = [
             grasp_on_top(r, intrinsics)

@@ -144,14 +144,17 @@ def test_a_grasp_too_wide_for_the_gripper_turns_to_the_boxs_short_side():
     rect = GraspRect(float(cols.mean()), float(rows.mean()), 30.0, 20.0, 0.0, 0.5)
     plane = fit_support_plane(depth, K, exclude=mask)
     points = target_points(depth, mask)
-    wide = fit_grasp_on_top(rect, points, plane, K).rect
-    turned = fit_grasp_on_top(rect, points, plane, K, max_opening_m=0.085).rect
+    # Without turning to the narrowest closing and without a limit, the model's closing stays.
+    wide = fit_grasp_on_top(rect, points, plane, K, turn_to_narrowest=False).rect
+    turned = fit_grasp_on_top(rect, points, plane, K, max_opening_m=0.085, turn_to_narrowest=False).rect
+    narrowest = fit_grasp_on_top(rect, points, plane, K).rect  # the default turns, limit or not
     assert abs(wide.angle_rad) < math.radians(3.0)
-    assert abs(abs(turned.angle_rad) - math.pi / 2) < math.radians(5.0)
     tip = 0.03 - 0.015  # half the box's height
-    centre = cast_to_height(np.array([turned.cx, turned.cy]), tip, R, eye)
-    assert np.hypot(centre[0], centre[1]) < 0.004  # the box's middle
-    assert cast_opening(turned, tip, R, eye) == pytest.approx(0.03 + 2 * 0.006, abs=0.004)
+    for fitted in (turned, narrowest):
+        assert abs(abs(fitted.angle_rad) - math.pi / 2) < math.radians(5.0)
+        centre = cast_to_height(np.array([fitted.cx, fitted.cy]), tip, R, eye)
+        assert np.hypot(centre[0], centre[1]) < 0.004  # the box's middle
+        assert cast_opening(fitted, tip, R, eye) == pytest.approx(0.03 + 2 * 0.006, abs=0.004)
 
 
 def test_nothing_above_the_table_gives_none():

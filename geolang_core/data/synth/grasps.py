@@ -19,6 +19,7 @@ from geolang_core.camera import CameraIntrinsics
 from geolang_core.data.synth.camera import world_to_pixels
 from geolang_core.data.synth.physics import GRIPPER, Gripper
 from geolang_core.data.synth.scene import Scene, SceneObject
+from geolang_core.grasp_on_top import material_run
 
 ANGLE_STEPS = np.radians(np.arange(0.0, 180.0, 15.0))  # added to the footprint's principal axis
 WIDTH_TOLERANCE = 1.04  # keep angles whose width is within 4 % (+1 mm) of the narrowest
@@ -47,19 +48,6 @@ def _finger_body(client: int, gripper: Gripper) -> int:
     half = [gripper.finger_thickness / 2, gripper.jaw_size / 2, gripper.finger_length / 2]
     shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client)
     return p.createMultiBody(0, shape, -1, [0, 0, -10], physicsClientId=client)
-
-
-def _segment(s: np.ndarray, finger_gap: float) -> tuple[float, float]:
-    """Extent along the closing line the jaws must span: the run of material under the centre
-    (a torus's tube, with a finger in the hole), or everything when the centre is in a gap
-    (a cup seen from outside)."""
-    breaks = np.flatnonzero(np.diff(s) > finger_gap)
-    starts = np.concatenate([[0], breaks + 1])
-    ends = np.concatenate([breaks, [len(s) - 1]])
-    for i, j in zip(starts, ends, strict=False):
-        if s[i] - 0.002 <= 0.0 <= s[j] + 0.002:
-            return float(s[i]), float(s[j])
-    return float(s[0]), float(s[-1])
 
 
 def _hollow_centre(points_xy: np.ndarray, centre: np.ndarray, gripper: Gripper) -> bool:
@@ -102,7 +90,7 @@ def _candidates(points: np.ndarray, tip_z: float, gripper: Gripper) -> list[tupl
             if len(slab) == 0:
                 widths.append((math.inf, centre, yaw))
                 continue
-            lo, hi = _segment(np.sort(slab @ a), gripper.finger_thickness + 2 * gripper.clearance)
+            lo, hi = material_run(np.sort(slab @ a), gripper.finger_thickness + 2 * gripper.clearance)
             widths.append((hi - lo, centre + a * (hi + lo) / 2, float(yaw)))
         narrowest = min(w for w, _, _ in widths)
         for w, c, yaw in widths:
