@@ -206,7 +206,9 @@ def test_fit_grasps_opens_the_grasps_to_clear_the_target_as_the_predictor_does(t
     )
     assert plain['j1'] == 1.0
     # The fixture's boxes stand 8 and 10 cm above a 600-mm table and are annotated with diagonal
-    # grasps narrower than the boxes; fitted on top, the jaws clear each box's top along that
-    # diagonal, so the rectangles grow past the annotations' IoU: right place and angle, wrong size.
+    # grasps narrower than the boxes; fitted on top, each grasp turns to close across its box's faces
+    # (the narrowest closing, as a gripper would), 45 degrees from those annotations: right place,
+    # wrong angle for them. Without the turn it kept the diagonal and grew past the annotations'
+    # size (placement 2).
     assert fitted['j1'] == 0.0
-    assert fitted['top1'] == {'hit': 0, 'no_grasp': 0, 'off_target': 0, 'angle': 0, 'placement': 2}
+    assert fitted['top1'] == {'hit': 0, 'no_grasp': 0, 'off_target': 0, 'angle': 2, 'placement': 0}
