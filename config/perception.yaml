@@ -39,6 +39,8 @@
     centre_long_objects: true
     # fit each grasp in 3D to the part of the target above the fingertips (table plane from the depth)
     fit_grasp_on_top: true
+    # with it: close where the target is narrowest (false: the model's angle unless a finger meets a neighbour)
+    turn_grasps_to_narrowest: true
     # a query names one object: keep only the predicted mask's strongest connected component
     single_object: true
     # redraw the mask's outline along the colour edges (a colour-guided filter)

@@ -104,7 +104,8 @@ def fit_grasp_on_top(
     footprint's middle, and with ``turn_to_narrowest`` the closing line turns (in 15-degree steps)
     to where the straddled part is narrowest at the grasp unless the model's is within
     ``TURN_TOLERANCE`` of it, and, among those as narrow, to the least turned one whose fingers meet
-    none of the ``obstacles`` (the scene's points, ``scene_obstacles``). None when
+    none of the ``obstacles`` (the scene's points, ``scene_obstacles``; without ``turn_to_narrowest``
+    only that: a turn to a closing as narrow as the model's, to clear a neighbour). None when
     fewer than ``min_points`` points near the grasp stand higher than
     ``min_height_m`` above the plane, or the rectangle's ray does not meet the table. A target of
     more than ``max_points`` points is thinned to every k-th one (a large box up close has 40k).
@@ -146,9 +147,10 @@ def fit_grasp_on_top(
     along = _fit_across(closing, *fit_args)
     if along is None:
         return None
-    if turn_to_narrowest:
+    if turn_to_narrowest or obstacles is not None:
         # Close where the target is narrowest at the grasp (across a box's faces, a lemon's short
-        # axis), as the annotator does; a round target keeps the model's angle.
+        # axis), as the annotator does; a round target keeps the model's angle. Either way, turn
+        # from a neighbour that a finger would meet.
         chosen = _choose_closing(
             points,
             heights,
@@ -161,6 +163,7 @@ def fit_grasp_on_top(
             margin,
             min_margin_m,
             max_opening_m,
+            to_narrowest=turn_to_narrowest,
         )
         if chosen is not None:
             turned = _fit_across(chosen, *fit_args)
@@ -315,6 +318,7 @@ def _choose_closing(
     min_margin_m: float,
     max_opening_m: float | None,
     jaw_size_m: float = JAW_SIZE_M,
+    to_narrowest: bool = True,
 ) -> np.ndarray | None:
     """The closing direction (unit, in the table plane) at ``centre``: of ``closing`` turned in
     15-degree steps, those across which the straddled part is within ``TURN_TOLERANCE`` (+1 mm) of
@@ -322,7 +326,9 @@ def _choose_closing(
     way round a ball), and the one least turned whose fingers, at its opening, meet none of the
     ``obstacles`` (the scene's camera-frame points) wins. None to keep ``closing``: when it is as
     good and free, when no good direction is free and it is as good, or without points near the
-    centre. Widths are the runs of material under the centre in the jaw's slab (``material_run``)."""
+    centre. Widths are the runs of material under the centre in the jaw's slab (``material_run``).
+    Without ``to_narrowest`` the good directions are those as narrow as ``closing`` itself, and it
+    turns only to clear an obstacle."""
     e1, e2 = closing, np.cross(plane.normal, closing)
     origin = np.array([float(centre @ e1), float(centre @ e2)])
     xy = np.stack([dot3(points, e1), dot3(points, e2)], axis=1) - origin
@@ -344,7 +350,10 @@ def _choose_closing(
     narrowest = min(width for width, _ in runs)
     if not math.isfinite(narrowest):
         return None
-    good = [k for k, (width, _) in enumerate(runs) if width <= narrowest * TURN_TOLERANCE + 0.001]
+    reference = narrowest if to_narrowest else runs[0][0]
+    if not math.isfinite(reference):
+        return None
+    good = [k for k, (width, _) in enumerate(runs) if width <= reference * TURN_TOLERANCE + 0.001]
     # Least turned first: 0, 15, 165, 30, 150, ... degrees.
     good.sort(key=lambda k: min(k, len(OFF_CENTRE_ANGLES) - k))
     if obstacles is not None and len(obstacles):
@@ -359,7 +368,7 @@ def _choose_closing(
                 others, others_height, OFF_CENTRE_ANGLES[k], middle, opening, tip, jaw_size_m
             ):
                 return None if k == 0 else _turned(e1, e2, OFF_CENTRE_ANGLES[k])
-    if good[0] == 0:
+    if good[0] == 0 or not to_narrowest:
         return None
     return _turned(e1, e2, OFF_CENTRE_ANGLES[int(np.argmin([width for width, _ in runs]))])
 

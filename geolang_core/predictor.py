@@ -461,6 +461,10 @@ class GeoLanGPredictor:
         the scene's depth points (a round target turns away from a neighbour), on a hollow target's
         wall when its middle is a hole or too wide (a torus, a cup), and at a long target's middle.
         Falls back to the silhouette fit when no table plane is found.
+      turn_to_narrowest: with ``fit_on_top``, turn a grasp to close where the target is narrowest
+        at it (the annotator's rule: J@1 77.2 against 73.3 pooled over three synthetic test sets).
+        False keeps the model's angle unless a finger would meet a neighbour, which lifts more
+        half-seen upright bottles in simtrial (see the README's shipped-checkpoint section).
       model: an already built model (tests, training); overrides ``checkpoint``.
     """
 
@@ -483,6 +487,7 @@ class GeoLanGPredictor:
         max_opening_m: float | None = 0.085,
         mirror_tta: bool = True,
         fit_on_top: bool = True,
+        turn_to_narrowest: bool = True,
         model: torch.nn.Module | None = None,
     ) -> None:
         if top_n < 1:
@@ -505,6 +510,7 @@ class GeoLanGPredictor:
         self.centre_long_objects = bool(centre_long_objects)
         self.mirror_tta = bool(mirror_tta)
         self.fit_on_top = bool(fit_on_top)
+        self.turn_to_narrowest = bool(turn_to_narrowest)
         if max_opening_m is not None and not max_opening_m > 0:
             raise ValueError(f'max_opening_m must be > 0 or None, got {max_opening_m}')
         self.max_opening_m = None if max_opening_m is None else float(max_opening_m)
@@ -557,6 +563,7 @@ class GeoLanGPredictor:
                 max_opening_m=self.max_opening_m,
                 target_mask=standing,
                 obstacles=obstacles,
+                turn_to_narrowest=self.turn_to_narrowest,
             )
             if on_top is not None:
                 return on_top

@@ -166,7 +166,10 @@ def test_a_cube_is_closed_across_its_faces():
     rect = GraspRect(float(centre[0]), float(centre[1]), 40.0, 10.0, math.radians(45.0), 0.8)
     points = points_of(depth, mask)
     turned = fit_grasp_on_top(rect, points, plane, K, max_opening_m=0.10)
-    kept = fit_grasp_on_top(rect, points, plane, K, max_opening_m=0.10, turn_to_narrowest=False)
+    obstacles = scene_obstacles(mask, depth, K, plane)  # the cube alone: nothing to turn from
+    kept = fit_grasp_on_top(
+        rect, points, plane, K, max_opening_m=0.10, turn_to_narrowest=False, obstacles=obstacles
+    )
     faces = (0.0, math.pi / 2)
     assert min(line_angle_deg(on_table(turned.rect, 0.03, R, eye)[1], f) for f in faces) < 6.0
     assert min(line_angle_deg(on_table(kept.rect, 0.03, R, eye)[1], f) for f in faces) > 30.0
@@ -194,6 +197,11 @@ def test_a_round_target_turns_its_fingers_away_from_a_neighbour():
     tip = 0.08 - 0.035
     assert line_angle_deg(on_table(blind.rect, tip, R, eye)[1], 0.0) < 5.0  # round: the model's angle
     assert line_angle_deg(on_table(free.rect, tip, R, eye)[1], 0.0) >= 40.0  # away from the box
+    # Keeping the model's angle (no turn to the narrowest) still turns away from the neighbour.
+    kept = fit_grasp_on_top(
+        rect, points, plane, K, max_opening_m=0.10, obstacles=obstacles, turn_to_narrowest=False
+    )
+    assert line_angle_deg(on_table(kept.rect, tip, R, eye)[1], 0.0) >= 40.0
     assert free.opening_m == pytest.approx(blind.opening_m, abs=0.01)  # as wide either way
 
 

@@ -50,6 +50,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action='store_true',
         help="fit each grasp to the target's silhouette, not in 3D to the part above the fingertips",
     )
+    parser.add_argument(
+        '--no-turn-to-narrowest',
+        action='store_true',
+        help="keep the model's closing angle in the 3-D fit (but to clear a neighbour) instead of "
+        'turning to where the target is narrowest',
+    )
     parser.add_argument('--out', help='write an overlay PNG here')
     parser.add_argument('--json', action='store_true', help='print one JSON object as the last line')
 
@@ -92,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
             refine_mask=not args.no_refine_mask,
             mask_axis_angles=not args.no_mask_axis_angles,
             fit_on_top=not args.no_fit_on_top,
+            turn_to_narrowest=not args.no_turn_to_narrowest,
         )
         prediction = predictor.predict(rgb, depth, intrinsics, args.query, depth_scale=args.depth_scale)
     except (FileNotFoundError, ValueError) as err:

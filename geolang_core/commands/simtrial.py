@@ -49,6 +49,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action='store_true',
         help="fit each grasp to the target's silhouette, not in 3D to the part above the fingertips",
     )
+    parser.add_argument(
+        '--no-turn-to-narrowest',
+        action='store_true',
+        help="keep the model's closing angle in the 3-D fit (but to clear a neighbour) instead of "
+        'turning to where the target is narrowest',
+    )
     parser.add_argument('--strip', help='write a PNG strip (before, overlay, after lift) here')
     parser.add_argument('--strip-trials', type=int, default=3, help='trials per setting in the strip')
     parser.add_argument('--records', help='write one JSON line per trial here')
@@ -82,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
                 refine_mask=not args.no_refine_mask,
                 mask_axis_angles=not args.no_mask_axis_angles,
                 fit_on_top=not args.no_fit_on_top,
+                turn_to_narrowest=not args.no_turn_to_narrowest,
             )
         except (FileNotFoundError, ValueError) as err:
             print(f'geolang simtrial: {err}', file=sys.stderr)

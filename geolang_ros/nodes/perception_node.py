@@ -52,6 +52,7 @@ def build_predictor(params: PerceptionParameters) -> Any:
         'fit_opening': params.fit_grasp_opening,
         'centre_long_objects': params.centre_long_objects,
         'fit_on_top': params.fit_grasp_on_top,
+        'turn_to_narrowest': params.turn_grasps_to_narrowest,
         'single_object': params.single_object,
         'refine_mask': params.refine_mask,
         'mask_axis_angles': params.mask_axis_angles,

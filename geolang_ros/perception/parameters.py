@@ -45,6 +45,9 @@ class PerceptionParameters:
     # above the table plane found in the depth (geolang_core.grasp_on_top); a tilted camera sees an
     # upright object's side wall, which makes its silhouette wider than its top and moves the middle.
     fit_grasp_on_top: bool = True
+    # With fit_grasp_on_top: turn each grasp to close where the target is narrowest at it (across a
+    # box's faces); false keeps the model's angle unless a finger would meet a neighbour.
+    turn_grasps_to_narrowest: bool = True
     # A query names one object: keep only the predicted mask's strongest connected component.
     single_object: bool = True
     # Redraw the mask's outline along the colour image's edges (a colour-guided filter,
