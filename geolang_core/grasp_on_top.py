@@ -137,8 +137,6 @@ def fit_grasp_on_top(
     seen = intrinsics.project(points)
     start = points[int(np.argmin(np.sum((seen - centre_px) ** 2, axis=1)))]
 
-    # The same choice of side as ``geolang_core.grasp.fit_opening_to_mask`` makes in the image, with
-    # a closing off the middle before opening fully (below).
     if slide_to_middle:
         # A long target closed across its length is grasped at its middle (its centre of mass, and
         # one of the annotator's places), not wherever the model's peak lies along it.
@@ -183,6 +181,8 @@ def fit_grasp_on_top(
         grasp = _to_top_grasp(rect, fit, opening, plane, intrinsics)
         return grasp if _shows_target(target_mask, grasp.rect) else None
 
+    # The same choice of side as ``geolang_core.grasp.fit_opening_to_mask`` makes in the image, with
+    # a closing off the middle before opening fully.
     grasp, across = fits(along), None
     if grasp is None:
         across = _fit_across(np.cross(plane.normal, closing), *fit_args)
@@ -271,6 +271,53 @@ def _shows_target(target_mask: np.ndarray | None, rect: GraspRect) -> bool:
     return 0 <= row < h and 0 <= col < w and bool(target_mask[row, col])
 
 
+class _Footprint(NamedTuple):
+    """The straddled part of a target (its points within the finger depth of its top, half its height
+    at most) seen from above, in the table plane's coordinates along ``e1`` (a closing direction) and
+    ``e2``; ``along`` / ``across`` are offsets from the points' mean along the long ``axis`` and
+    across it."""
+
+    xy: np.ndarray  # (N, 2)
+    e1: np.ndarray
+    e2: np.ndarray
+    mean: np.ndarray
+    axis: np.ndarray  # unit, in (e1, e2)
+    along: np.ndarray
+    across: np.ndarray
+    top: float
+    tip: float
+
+    @property
+    def normal(self) -> np.ndarray:
+        return np.array([-self.axis[1], self.axis[0]])
+
+    def middle(self) -> np.ndarray:
+        """The middle of the footprint's extents along and across its axis, in (e1, e2)."""
+        return (
+            self.mean
+            + self.axis * 0.5 * (self.along.max() + self.along.min())
+            + self.normal * 0.5 * (self.across.max() + self.across.min())
+        )
+
+
+def _footprint(
+    points: np.ndarray, heights: np.ndarray, plane: SupportPlane, closing: np.ndarray, finger_depth_m: float
+) -> _Footprint | None:
+    """The target's straddled part (``_Footprint``); None with fewer than 3 points in it."""
+    top = float(np.percentile(heights, TOP_PERCENTILE))
+    tip = top - min(finger_depth_m, 0.5 * top)
+    straddled = points[heights >= tip]
+    if len(straddled) < 3:
+        return None
+    e1, e2 = closing, np.cross(plane.normal, closing)
+    xy = np.stack([dot3(straddled, e1), dot3(straddled, e2)], axis=1)
+    mean = xy.mean(axis=0)
+    d = xy - mean
+    axis = _principal_axis(d)
+    along, across = _dot2(d, axis), _dot2(d, np.array([-axis[1], axis[0]]))
+    return _Footprint(xy, e1, e2, mean, axis, along, across, top, tip)
+
+
 def _middle_of_long_target(
     points: np.ndarray,
     heights: np.ndarray,
@@ -284,25 +331,18 @@ def _middle_of_long_target(
     """The target's point nearest the middle of its straddled part's footprint when that footprint is
     at least ``elongation`` times longer than wide (and ``min_length_m`` long, the annotator's rule for
     its off-middle places) and ``closing`` crosses its long axis within 60 degrees; else ``start``."""
-    top = float(np.percentile(heights, TOP_PERCENTILE))
-    straddled = points[heights >= top - min(finger_depth_m, 0.5 * top)]
-    if len(straddled) < 3:
+    fp = _footprint(points, heights, plane, closing, finger_depth_m)
+    if fp is None:
         return start
-    e1, e2 = closing, np.cross(plane.normal, closing)
-    xy = np.stack([dot3(straddled, e1), dot3(straddled, e2)], axis=1)
-    mean = xy.mean(axis=0)
-    d = xy - mean
-    axis = _principal_axis(d)
-    normal_2d = np.array([-axis[1], axis[0]])
-    along, across = _dot2(d, axis), _dot2(d, normal_2d)
-    length, breadth = float(np.ptp(along)), float(np.ptp(across))
+    length, breadth = float(np.ptp(fp.along)), float(np.ptp(fp.across))
     # axis[0] is the long axis's cosine with the closing line: crossing within 60 degrees is < 0.5.
-    if length < min_length_m or length < elongation * breadth or abs(axis[0]) >= 0.5:
+    if length < min_length_m or length < elongation * breadth or abs(fp.axis[0]) >= 0.5:
         return start
-    middle = 0.5 * (along.max() + along.min())
-    return straddled[
-        int(np.argmin(np.abs(along - middle) + np.abs(across - 0.5 * (across.max() + across.min()))))
-    ]
+    # The straddled point at the footprint's middle (the footprint keeps their order).
+    straddled = points[heights >= fp.tip]
+    middle_along = 0.5 * (fp.along.max() + fp.along.min())
+    middle_across = 0.5 * (fp.across.max() + fp.across.min())
+    return straddled[int(np.argmin(np.abs(fp.along - middle_along) + np.abs(fp.across - middle_across)))]
 
 
 def _choose_closing(
@@ -340,13 +380,8 @@ def _choose_closing(
     rel = xy[near & (heights >= tip)]
     runs = []  # (width, middle offset along the closing line) per turn
     for turn in OFF_CENTRE_ANGLES:
-        a = np.array([math.cos(turn), math.sin(turn)])
-        slab = rel[np.abs(_dot2(rel, np.array([-a[1], a[0]]))) <= jaw_size_m / 2]
-        if len(slab) == 0:
-            runs.append((math.inf, 0.0))
-            continue
-        lo, hi = material_run(np.sort(_dot2(slab, a)))
-        runs.append((hi - lo, 0.5 * (lo + hi)))
+        run = _run_across(rel, np.array([math.cos(turn), math.sin(turn)]), jaw_size_m)
+        runs.append((math.inf, 0.0) if run is None else (run[1] - run[0], 0.5 * (run[0] + run[1])))
     narrowest = min(width for width, _ in runs)
     if not math.isfinite(narrowest):
         return None
@@ -370,7 +405,16 @@ def _choose_closing(
                 return None if k == 0 else _turned(e1, e2, OFF_CENTRE_ANGLES[k])
     if good[0] == 0 or not to_narrowest:
         return None
-    return _turned(e1, e2, OFF_CENTRE_ANGLES[int(np.argmin([width for width, _ in runs]))])
+    return _turned(e1, e2, OFF_CENTRE_ANGLES[min(range(len(runs)), key=lambda k: runs[k][0])])
+
+
+def _run_across(rel: np.ndarray, direction: np.ndarray, jaw_size_m: float) -> tuple[float, float] | None:
+    """The material run (lo, hi) along ``direction`` of the points ``rel`` (N, 2, relative to the grasp
+    centre) within half a jaw of the closing line (``material_run``); None when none are."""
+    slab = rel[np.abs(_dot2(rel, np.array([-direction[1], direction[0]]))) <= jaw_size_m / 2]
+    if len(slab) == 0:
+        return None
+    return material_run(np.sort(_dot2(slab, direction)))
 
 
 def _turned(e1: np.ndarray, e2: np.ndarray, turn: float) -> np.ndarray:
@@ -435,34 +479,25 @@ def _fit_off_centre(
     the side along the footprint's principal axis nearer ``start`` (the annotator's candidates for a
     hollow object); None when material lies within half a jaw of the middle, or without points. In
     the table plane's coordinates, from the part within the finger depth of the target's top."""
-    top = float(np.percentile(heights, TOP_PERCENTILE))
-    tip = top - min(finger_depth_m, 0.5 * top)
-    straddled = points[heights >= tip]
-    if len(straddled) < min_points:
+    fp = _footprint(points, heights, plane, closing, finger_depth_m)
+    if fp is None or len(fp.xy) < min_points:
         return None
-    e1, e2 = closing, np.cross(plane.normal, closing)
-    xy = np.stack([dot3(straddled, e1), dot3(straddled, e2)], axis=1)
+    e1, e2, xy, axis = fp.e1, fp.e2, fp.xy, fp.axis
     at = np.array([float(start @ e1), float(start @ e2)])
-    mean = xy.mean(axis=0)
-    d = xy - mean
-    axis = _principal_axis(d)
-    normal_2d = np.array([-axis[1], axis[0]])
-    along, across = _dot2(d, axis), _dot2(d, normal_2d)
-    mid = mean + axis * 0.5 * (along.max() + along.min()) + normal_2d * 0.5 * (across.max() + across.min())
+    mid = fp.middle()
     if np.min(np.hypot(xy[:, 0] - mid[0], xy[:, 1] - mid[1])) <= jaw_size_m / 2:
         return None  # material in the middle: not hollow (the annotator's test)
-    quarter = 0.25 * float(along.max() - along.min())
+    quarter = 0.25 * float(np.ptp(fp.along))
     base = math.atan2(axis[1], axis[0])
     best: tuple[float, np.ndarray, np.ndarray, float] | None = None  # (distance, centre, dir, extent)
     for centre in (mid + quarter * axis, mid - quarter * axis):
         narrowest = None  # (extent, run centre, closing direction)
         for yaw in (base + OFF_CENTRE_ANGLES) % math.pi:
             a = np.array([math.cos(yaw), math.sin(yaw)])
-            rel = xy - centre
-            slab = rel[np.abs(_dot2(rel, np.array([-a[1], a[0]]))) <= jaw_size_m / 2]
-            if len(slab) == 0:
+            run = _run_across(xy - centre, a, jaw_size_m)
+            if run is None:
                 continue
-            lo, hi = material_run(np.sort(_dot2(slab, a)))
+            lo, hi = run
             if narrowest is None or hi - lo < narrowest[0]:
                 narrowest = (hi - lo, centre + a * 0.5 * (lo + hi), a)
         if narrowest is not None:
@@ -473,8 +508,8 @@ def _fit_off_centre(
         return None
     _, c, a, extent = best
     centre = c[0] * e1 + c[1] * e2
-    centre = centre + (tip - float(plane.height(centre[None])[0])) * plane.normal
-    return _Fit(centre, a[0] * e1 + a[1] * e2, extent, top - tip)
+    centre = centre + (fp.tip - float(plane.height(centre[None])[0])) * plane.normal
+    return _Fit(centre, a[0] * e1 + a[1] * e2, extent, fp.top - fp.tip)
 
 
 def _principal_axis(d: np.ndarray) -> np.ndarray:
