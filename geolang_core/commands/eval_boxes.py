@@ -1,8 +1,9 @@
 """``geolang eval-boxes``: score the predictor on real RGB-D frames with hand-drawn target boxes.
 
 Runs exactly what ``GeoLanGPredictor()`` gives with its defaults (the shipped checkpoint, or
-``$GEOLANG_CHECKPOINT``), once per query. Prints one line per query and the two rates; ``--json``
-prints one JSON object instead (``n``, ``mask_hit_rate``, ``grasp_on_target_rate``, ``items``).
+``$GEOLANG_CHECKPOINT``, or ``--checkpoint``), once per query. Prints one line per query and the
+two rates; ``--json`` prints one JSON object instead (``n``, ``mask_hit_rate``,
+``grasp_on_target_rate``, ``items``).
 Exit status 0 when every query was scored, 2 on bad input.
 """
 
@@ -18,6 +19,11 @@ from pathlib import Path
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         '--data', required=True, type=Path, help='box-set folder with queries.json and the frames'
+    )
+    parser.add_argument(
+        '--checkpoint',
+        default=None,
+        help='a .safetensors checkpoint (default: the shipped one, or $GEOLANG_CHECKPOINT)',
     )
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.add_argument('--overlays', type=int, default=0, help='write this many overlay PNGs (default 0)')
@@ -38,7 +44,7 @@ def run(args: argparse.Namespace, predictor: object | None = None) -> int:
         if predictor is None:
             from geolang_core.predictor import GeoLanGPredictor
 
-            predictor = GeoLanGPredictor()
+            predictor = GeoLanGPredictor(args.checkpoint)
         report = evaluate_boxes(box_set, predictor, args.overlays, out_dir)  # type: ignore[arg-type]
     except (BoxSetError, FileNotFoundError, OSError) as err:
         print(f'geolang eval-boxes: {err}', file=sys.stderr)

@@ -27,6 +27,7 @@ def main() -> int:
         'checkpoint_sha256': file_sha256(SHIPPED.with_suffix('.safetensors')),
         'torch': torch.__version__,
         'cpu_capability': torch.backends.cpu.get_cpu_capability(),
+        'adci_inputs': str(model.config.adci.inputs),
     }
     save_file({k: v.contiguous() for k, v in outputs.items()}, str(REFERENCE), metadata=metadata)
     print(f'wrote {REFERENCE} ({", ".join(sorted(outputs))})')

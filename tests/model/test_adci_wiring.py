@@ -177,7 +177,8 @@ def test_the_shipped_checkpoint_gives_its_recorded_outputs_bit_for_bit():
         'the shipped checkpoint changed: record its outputs anew (tests/model/record_shipped_outputs.py)'
     )
     model = load_checkpoint(SHIPPED).eval()
-    assert model.config.adci.inputs == 'stage'
+    wiring = model.config.adci.inputs
+    assert wiring == recorded.get('adci_inputs', 'stage')
     reference = load_file(str(REFERENCE))
     out = _shipped_outputs(model)
     same_kernels = (
@@ -189,7 +190,7 @@ def test_the_shipped_checkpoint_gives_its_recorded_outputs_bit_for_bit():
             assert torch.equal(out[key], reference[key]), key
         else:  # another torch or other CPU kernels may sum in another order
             assert torch.allclose(out[key], reference[key], rtol=0, atol=1e-4), key
-    # and the wiring is what decides: the paper wiring on the same weights gives other outputs
-    model.config.adci.inputs = 'geometry'
+    # and the wiring is what decides: the other wiring on the same weights gives other outputs
+    model.config.adci.inputs = 'stage' if wiring == 'geometry' else 'geometry'
     moved = _shipped_outputs(model)
     assert max(float((moved[k] - reference[k]).abs().max()) for k in TASKS) > 1e-3
