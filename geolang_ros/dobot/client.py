@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable, Sequence
 
 from geolang_ros.dobot.errors import (
+    AlarmActiveError,
     ConnectionLostError,
     MotionError,
     NotTcpModeError,
@@ -489,6 +490,8 @@ class DobotClient:
                 and self.robot_mode() == 5
                 and self._still_idle(command_id)
             )
+        except AlarmActiveError:
+            return False  # the command raised an alarm since the packet: the next packet reports it
         except (RemoteProtocolError, ConnectionLostError, ReplyTimeoutError):
             return False
 
