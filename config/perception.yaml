@@ -47,13 +47,13 @@
     # fit each grasp in 3D to the part of the target above the fingertips (table plane from the depth)
     fit_grasp_on_top: true
     # with it: close where the target is narrowest (false: the model's angle unless a finger meets a neighbour)
-    turn_grasps_to_narrowest: true
+    turn_grasps_to_narrowest: false
     # a query names one object: keep only the predicted mask's strongest connected component
     single_object: true
     # redraw the mask's outline along the colour edges (a colour-guided filter)
     refine_mask: true
     # turn grasps on a target lying across the view to close across its silhouette's short axis
-    mask_axis_angles: true
+    mask_axis_angles: false
     # also ask on the mirrored frame with left/right swapped and average (about 2x the model time; false halves it)
     mirror_tta: true
     # the gripper's largest opening (m): a fitted grasp wider than this turns to the object's short side

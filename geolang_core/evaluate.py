@@ -120,10 +120,9 @@ def evaluate_predictor(
         raise ValueError('evaluate: the predictor needs a dataset with a root folder to read the frames from')
     for batch in scoring.batches(1, workers, progress):
         for i in range(len(batch['sentence'])):
-            image = batch['scene_id'][i]
-            rgb = _frame(scoring.root, image)
-            depth_m = _depth(scoring.root, image)
-            camera = _intrinsics(image, batch['meta'][i], intrinsics, rgb.shape[:2])
+            rgb, depth_m, camera = frame_inputs(
+                scoring.root, batch['scene_id'][i], batch['meta'][i], intrinsics
+            )
             prediction = predictor.predict(rgb, depth_m, camera, batch['sentence'][i])
             scoring.update(batch, i, prediction.mask, [g.rect for g in prediction.grasps])
     return scoring.summary()
@@ -229,6 +228,18 @@ def _dataset_root(dataset: Dataset) -> Path | None:
         dataset = dataset.dataset
     root = getattr(dataset, 'root', None)
     return Path(root) if root is not None else None
+
+
+def frame_inputs(
+    root: Path,
+    image_filename: str,
+    meta: dict[str, Any] | None,
+    fallback: CameraIntrinsics | None = None,
+) -> tuple[np.ndarray, np.ndarray, CameraIntrinsics]:
+    """What ``predict()`` takes for one dataset frame: RGB, depth (m) and the camera intrinsics of its
+    meta sidecar, or ``fallback`` (scaled to the frame's size) for a frame without one."""
+    rgb = _frame(root, image_filename)
+    return rgb, _depth(root, image_filename), _intrinsics(image_filename, meta, fallback, rgb.shape[:2])
 
 
 def _frame(root: Path, image_filename: str) -> np.ndarray:

@@ -231,15 +231,20 @@ def test_fitted_grasps_open_to_clear_the_target_as_the_predictor_does(dataset_ro
     dataset = OCIDVLGDataset(dataset_root, 'multiple', 'test', input_size=320)
     plain = evaluate_predictor(_predictor(OracleModel(dataset), single_object=True), dataset, progress=False)
     fitted = evaluate_predictor(
-        _predictor(OracleModel(dataset), single_object=True, fit_opening=True, max_opening_m=0.10),
+        _predictor(
+            OracleModel(dataset),
+            single_object=True,
+            fit_opening=True,
+            turn_to_narrowest=True,
+            max_opening_m=0.10,
+        ),
         dataset,
         progress=False,
     )
     assert plain['j1'] == 1.0
     # The fixture's boxes stand 8 and 10 cm above a 600-mm table and are annotated with diagonal
-    # grasps narrower than the boxes; fitted on top, each grasp turns to close across its box's faces
-    # (the narrowest closing, as a gripper would), 45 degrees from those annotations: right place,
-    # wrong angle for them.
+    # grasps narrower than the boxes; fitted on top and turned to the narrowest closing, each grasp
+    # closes across its box's faces, 45 degrees from those annotations: right place, wrong angle.
     assert fitted['j1'] == 0.0
     assert fitted['top1'] == {'hit': 0, 'no_grasp': 0, 'off_target': 0, 'angle': 2, 'placement': 0}
 

@@ -120,12 +120,13 @@ def test_prediction_shapes_grasps_and_timings():
 def test_grasps_on_a_lying_long_target_close_across_its_short_axis():
     rgb, flat = _frame()
     # The angle map says 0.4 rad; the bar lies on a table 0.5 m away, so its short axis (v) wins.
-    lying = GeoLanGPredictor(model=BlobModel(angle=0.4, long=True), fit_opening=False, mirror_tta=False)
+    lying = GeoLanGPredictor(
+        model=BlobModel(angle=0.4, long=True), fit_opening=False, mask_axis_angles=True, mirror_tta=False
+    )
     best = lying.predict(rgb, flat, K, 'the stick').best
     assert abs(best.rect.angle_rad) == pytest.approx(math.pi / 2, abs=0.01)
-    plain = GeoLanGPredictor(
-        model=BlobModel(angle=0.4, long=True), fit_opening=False, mask_axis_angles=False, mirror_tta=False
-    )
+    # Off by default (docs/experiments.md section 12): the angle map stands.
+    plain = GeoLanGPredictor(model=BlobModel(angle=0.4, long=True), fit_opening=False, mirror_tta=False)
     assert plain.predict(rgb, flat, K, 'the stick').best.rect.angle_rad == pytest.approx(0.4, abs=1e-4)
     # The same silhouette with depth running from 0.3 to 1.3 m along it: a target standing up, seen
     # at a tilt, whose long silhouette says nothing about how to close: the angle map stays.

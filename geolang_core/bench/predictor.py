@@ -52,7 +52,7 @@ def _frames(args: argparse.Namespace) -> list[tuple[np.ndarray, np.ndarray, Any,
         depth = np.full((480, 640), 0.5, np.float32)
         return [(rgb, depth, D405_640x480, 'the object')]
     from geolang_core.data import OCIDVLGDataset
-    from geolang_core.evaluate import _depth, _frame, _intrinsics
+    from geolang_core.evaluate import frame_inputs
 
     dataset = OCIDVLGDataset(args.data, args.version, args.split, max_items=args.items)
     if len(dataset) == 0:
@@ -60,10 +60,8 @@ def _frames(args: argparse.Namespace) -> list[tuple[np.ndarray, np.ndarray, Any,
     root = Path(args.data)
     frames = []
     for item in dataset.items[: args.items]:
-        image = str(item['image_filename'])
-        rgb = _frame(root, image)
-        camera = _intrinsics(image, dataset._meta(item), None, rgb.shape[:2])
-        frames.append((rgb, _depth(root, image), camera, str(item['question'])))
+        rgb, depth, camera = frame_inputs(root, str(item['image_filename']), dataset.meta(item))
+        frames.append((rgb, depth, camera, str(item['question'])))
     return frames
 
 

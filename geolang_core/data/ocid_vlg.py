@@ -254,7 +254,7 @@ class OCIDVLGDataset(Dataset):
         semantic = None
         if self.semantic:
             labels = semantic_label_maps(
-                ids, self._meta(self.items[indices[0]]), view['affine'], self.input_size, SEMANTIC_STRIDE
+                ids, self.meta(self.items[indices[0]]), view['affine'], self.input_size, SEMANTIC_STRIDE
             )
             semantic = torch.from_numpy(labels)
         group = {
@@ -323,7 +323,7 @@ class OCIDVLGDataset(Dataset):
             'target': str(item['target']),
             'question_index': item['question_index'],
             'index': int(index),
-            'meta': self._meta(item),
+            'meta': self.meta(item),
         }
 
     def _grasps(self, item: dict[str, Any], index: int) -> np.ndarray:
@@ -337,7 +337,8 @@ class OCIDVLGDataset(Dataset):
             )
         return rects_from_corners(corners)
 
-    def _meta(self, item: dict[str, Any]) -> dict[str, Any] | None:
+    def meta(self, item: dict[str, Any]) -> dict[str, Any] | None:
+        """The item's frame's meta sidecar (the generator writes one; OCID-VLG frames have none)."""
         seq_path, im_name = split_image_filename(item['image_filename'])
         path = self.root / seq_path / 'meta' / f'{Path(im_name).stem}.json'
         if not path.is_file():

@@ -51,9 +51,9 @@ class PostProcessConfig:
         True, "redraw the mask's outline along the colour edges: the model decodes its mask at stride 4"
     )
     mask_axis_angles: bool = _option(
-        True,
-        'turn grasps on a target lying across the view to close across its short axis: the angle map is '
-        "the model's weakest output",
+        False,
+        'turn grasps on a target lying across the view to close across its short axis (off: no pick '
+        'gained on the development seeds)',
     )
     depth_radius: int = _option(3, 'half-size of the depth window read at a grasp centre, in pixels')
     fit_opening: bool = _option(
@@ -72,9 +72,9 @@ class PostProcessConfig:
         node='fit_grasp_on_top',
     )
     turn_to_narrowest: bool = _option(
-        True,
-        "with fit_on_top, close where the target is narrowest (off: the model's angle unless a finger "
-        'meets a neighbour)',
+        False,
+        'with fit_on_top, close where the target is narrowest (off: it imitated the old rule annotator '
+        "and gained no pick; the model's angle stands unless a finger meets a neighbour)",
         node='turn_grasps_to_narrowest',
     )
     mirror_tta: bool = _option(
