@@ -2,15 +2,21 @@
 
 * Images and camera info: sensor data (best effort, keep last 5, volatile). A best-effort reader
   matches both reliable and best-effort writers (realsense-ros publishes images reliable by default).
-* Queries and results: reliable, KEEP_ALL, volatile. Every query must get exactly one result, and a
-  burst (50 queries back to back) arrives faster than the executor takes them: a keep-last history
-  would overwrite the oldest unread ones without a trace. With KEEP_ALL nothing is overwritten; a
-  reader that falls behind makes the reliable writer wait (up to its max_blocking_time) once the
-  RMW's resource limits are reached (hundreds of samples), and publish() then raises: loud, not
-  silent. The node
-  answers each query at once with its result or an error (ERROR_QUEUE_FULL when the inference queue
-  is full), so the history never grows long. A query is sent only after its reader matched, so
-  nothing needs to be latched.
+* Queries: reliable, KEEP_ALL, volatile. Every query must get exactly one result, and a burst (50
+  queries back to back) arrives faster than the executor takes them: a keep-last history would
+  overwrite the oldest unread ones without a trace. With KEEP_ALL nothing is overwritten; a reader
+  that falls behind makes the reliable writer wait (up to its max_blocking_time) once the RMW's
+  resource limits are reached (hundreds of samples), and publish() then raises: loud, not silent.
+  The node answers each query at once with its result or an error (ERROR_QUEUE_FULL when the
+  inference queue is full), so the history never grows long.
+* Results: listeners (the driver, recorders, dashboards) read reliable, KEEP_ALL, volatile: each
+  result published after they joined, and no older one (a restarted driver must not pick an old
+  result). The node's writer is transient-local and keeps its last ``RESULT_HISTORY`` results for
+  the caller that just sent a query: the caller sees its reader matched on its own side before it
+  publishes, but the node's writer may match that reader only a moment later, and a volatile
+  writer sends nothing to a reader it had not matched yet (the answer was lost, the caller timed
+  out). A caller reads with ``RESULT_CALLER_QOS`` (transient local), gets those results late
+  instead of never, and keeps the one with its id. Volatile readers get no history from it.
 * Debug outputs (mask, grasp poses, markers, overlay) and robot status: reliable, keep last 10.
 * TF: as tf2_ros: /tf reliable keep-last 100 volatile, /tf_static reliable transient-local (late
   joiners get the static transforms).
@@ -44,7 +50,23 @@ EVERY_MESSAGE_QOS = QoSProfile(
 IMAGE_QOS = SENSOR_DATA_QOS
 CAMERA_INFO_QOS = SENSOR_DATA_QOS
 QUERY_QOS = EVERY_MESSAGE_QOS
+# What a result listener subscribes with: only results published after it joined.
 RESULT_QOS = EVERY_MESSAGE_QOS
+# Results a late-matched caller can still get back: a few seconds of answers at the node's rate, and
+# a burst's ERROR_QUEUE_FULL answers; each holds a mask, so not hundreds.
+RESULT_HISTORY = 20
+RESULT_PUBLISHER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=RESULT_HISTORY,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+RESULT_CALLER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_ALL,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
 OUTPUT_QOS = RELIABLE_QOS
 STATUS_QOS = RELIABLE_QOS
 TF_QOS = QoSProfile(

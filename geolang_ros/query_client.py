@@ -10,6 +10,10 @@ The query-id rule (the perception node implements the other half with :func:`par
 * The service ``/geolang/query_grasp`` carries the id in ``request.query_id`` instead.
 * A client waits for the ``GraspResult`` on ``/geolang/result`` whose ``query_id`` equals its id and
   ignores all others (other callers share the topic). It generates a unique id unless given one.
+* It reads results with ``RESULT_CALLER_QOS`` (transient local; see ``geolang_ros.qos``), so an
+  answer the node sent before its writer matched the client's reader still arrives. That history
+  can hold an older answer to a reused id: a result the node published more than
+  ``CLOCK_SKEW_TOLERANCE_S`` before the query went out is not the answer to it.
 * A ROS string ends at its first NUL (rclpy copies it as a C string), so a client removes control
   characters before sending (:func:`geolang_core.query_text.clean_query`) and adds the warning to
   the result's message; the node strips and reports those that reach it the same way.
@@ -32,11 +36,14 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from geolang_core.query_text import clean_query
-from geolang_ros.qos import QUERY_QOS, RESULT_QOS
+from geolang_ros.qos import QUERY_QOS, RESULT_CALLER_QOS
 
 QUERY_TOPIC = '/grasp_query'
 RESULT_TOPIC = '/geolang/result'
 QUERY_SERVICE = '/geolang/query_grasp'
+# How far the node's clock may lag the caller's before its answer looks older than the query (the
+# result's DDS source timestamp is the node's clock); NTP keeps machines well within this.
+CLOCK_SKEW_TOLERANCE_S = 1.0
 
 _ID_CHARS = r'[A-Za-z0-9_.:\-]{1,64}'
 _PREFIXED = re.compile(rf'^\s*\[id=({_ID_CHARS})\]\s*(.*)$', re.DOTALL)
@@ -62,6 +69,15 @@ def parse_query(raw: str) -> tuple[str, str | None]:
 def new_query_id() -> str:
     """A caller id unique enough across concurrent clients."""
     return f'cli-{os.getpid()}-{secrets.token_hex(3)}'
+
+
+def first_fresh(
+    arrivals: list[tuple[int, GraspResult]], sent_ns: int, tolerance_s: float = CLOCK_SKEW_TOLERANCE_S
+) -> GraspResult | None:
+    """The first result, of ``(source timestamp ns, result)`` arrivals, not older than the query sent
+    at ``sent_ns`` (less the clock-skew tolerance); None if there is none yet."""
+    oldest = sent_ns - int(tolerance_s * 1e9)
+    return next((msg for stamp, msg in arrivals if stamp >= oldest), None)
 
 
 class QueryTimeoutError(TimeoutError):
@@ -90,14 +106,24 @@ class QueryClient:
             self._executor.add_node(node)
         self._service_name = service
         self._client = None
-        self._results: dict[str, GraspResult] = {}
+        # pending query id -> every (DDS source timestamp in ns, result) with that id, in arrival order;
+        # results for ids nobody here waits for are not kept
+        self._results: dict[str, list[tuple[int, GraspResult]]] = {}
         self._lock = threading.Lock()
         self._publisher = node.create_publisher(String, query_topic, QUERY_QOS)
-        self._subscription = node.create_subscription(GraspResult, result_topic, self._on_result, RESULT_QOS)
+        self._subscription = node.create_subscription(
+            GraspResult, result_topic, self._on_result, RESULT_CALLER_QOS
+        )
 
-    def _on_result(self, msg: GraspResult) -> None:
+    def _on_result(self, msg: GraspResult, info: dict[str, Any]) -> None:
         with self._lock:
-            self._results[msg.query_id] = msg
+            arrivals = self._results.get(msg.query_id)
+            if arrivals is not None:
+                arrivals.append((int(info['source_timestamp']), msg))
+
+    def _answer(self, query_id: str, sent_ns: int) -> GraspResult | None:
+        with self._lock:
+            return first_fresh(self._results.get(query_id, []), sent_ns)
 
     def _wait_until(self, condition: Callable[[], bool], deadline: float) -> bool:
         while not condition():
@@ -126,15 +152,18 @@ class QueryClient:
             msg = f'no publisher on {self._subscription.topic_name} within {timeout:g} s'
             raise QueryTimeoutError(msg)
         with self._lock:
-            self._results.pop(query_id, None)
-        self._publisher.publish(String(data=payload))
-        if not self._wait_until(lambda: query_id in self._results, deadline):
-            msg = (
-                f'no result for query id {query_id!r} on {self._subscription.topic_name} within {timeout:g} s'
-            )
-            raise QueryTimeoutError(msg)
-        with self._lock:
-            return _with_notes(self._results.pop(query_id), notes)
+            self._results[query_id] = []
+        try:
+            sent_ns = time.time_ns()
+            self._publisher.publish(String(data=payload))
+            if not self._wait_until(lambda: self._answer(query_id, sent_ns) is not None, deadline):
+                topic = self._subscription.topic_name
+                msg = f'no result for query id {query_id!r} on {topic} within {timeout:g} s'
+                raise QueryTimeoutError(msg)
+            return _with_notes(self._answer(query_id, sent_ns), notes)
+        finally:
+            with self._lock:
+                self._results.pop(query_id, None)
 
     def call_service(
         self, text: str, timeout: float = 30.0, query_id: str | None = None, frame_timeout: float = 0.0

@@ -12,11 +12,21 @@ import argparse
 import math
 import os
 import sys
+import threading
+from typing import TYPE_CHECKING
 
 from geolang_core.json_output import print_json
 from geolang_ros.query_client import QUERY_SERVICE, QUERY_TOPIC, RESULT_TOPIC
 
+if TYPE_CHECKING:
+    from rclpy.context import Context
+    from rclpy.node import Node
+
+    from geolang_ros.query_client import QueryClient
+
 EXIT_SUCCESS, EXIT_FAILED, EXIT_TIMEOUT = 0, 1, 2
+# The answer is printed before teardown; a teardown longer than this is a DDS deadlock, not work.
+TEARDOWN_LIMIT_S = 5.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -58,26 +68,56 @@ def run(args: argparse.Namespace) -> int:
         node, query_topic=args.query_topic, result_topic=args.result_topic, service=args.service_name
     )
     try:
-        if args.service:
-            result = client.call_service(args.text, timeout=args.timeout, query_id=args.query_id)
+        try:
+            if args.service:
+                result = client.call_service(args.text, timeout=args.timeout, query_id=args.query_id)
+            else:
+                result = client.query(args.text, timeout=args.timeout, query_id=args.query_id)
+        except QueryTimeoutError as err:
+            if args.json:
+                print_json({'success': False, 'timeout': True, 'message': str(err)})
+            else:
+                print(f'timeout: {err}', file=sys.stderr)
+            code = EXIT_TIMEOUT
         else:
-            result = client.query(args.text, timeout=args.timeout, query_id=args.query_id)
-    except QueryTimeoutError as err:
-        if args.json:
-            print_json({'success': False, 'timeout': True, 'message': str(err)})
-        else:
-            print(f'timeout: {err}', file=sys.stderr)
-        return EXIT_TIMEOUT
-    finally:
+            summary = result_to_dict(result)
+            if args.json:
+                print_json(summary)
+            else:
+                print(format_summary(summary))
+            code = EXIT_SUCCESS if summary['success'] else EXIT_FAILED
+    except BaseException as err:
+        _close(client, node, context, exit_code=130 if isinstance(err, KeyboardInterrupt) else EXIT_FAILED)
+        raise
+    _close(client, node, context, exit_code=code)
+    return code
+
+
+def _close(
+    client: QueryClient, node: Node, context: Context, exit_code: int, limit_s: float = TEARDOWN_LIMIT_S
+) -> None:
+    """Destroy the ROS entities; if that hangs, leave with ``exit_code`` anyway (the answer is out).
+
+    Fast DDS 2.14 can deadlock deleting a participant while a discovery callback runs (another
+    process leaving the graph at that moment): the main thread spins in ``set_listener`` waiting for
+    the callback, which waits for a lock the main thread holds. A one-shot command must not hang.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    closed = threading.Event()
+
+    def give_up() -> None:
+        if not closed.wait(limit_s):
+            print(f'geolang query: ROS teardown hung for {limit_s:g} s; exiting', file=sys.stderr, flush=True)
+            os._exit(exit_code)
+
+    threading.Thread(target=give_up, name='teardown-watchdog', daemon=True).start()
+    try:
         client.destroy()
         node.destroy_node()
         context.try_shutdown()
-    summary = result_to_dict(result)
-    if args.json:
-        print_json(summary)
-    else:
-        print(format_summary(summary))
-    return EXIT_SUCCESS if summary['success'] else EXIT_FAILED
+    finally:
+        closed.set()
 
 
 def format_summary(result: dict) -> str:

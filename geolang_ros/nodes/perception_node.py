@@ -112,7 +112,7 @@ class PerceptionNode(Node):
         self.worker = InferenceWorker(processor, p.queue_size)
         self.ids = QueryIdAssigner()
 
-        self.result_pub = self.create_publisher(GraspResult, '/geolang/result', qos.RESULT_QOS)
+        self.result_pub = self.create_publisher(GraspResult, '/geolang/result', qos.RESULT_PUBLISHER_QOS)
         self.mask_pub = self.create_publisher(Image, '/geolang/mask', qos.OUTPUT_QOS)
         self.grasp_pub = self.create_publisher(PoseStamped, '/geolang/grasp', qos.OUTPUT_QOS)
         self.grasp_base_pub = self.create_publisher(PoseStamped, '/geolang/grasp_base', qos.OUTPUT_QOS)

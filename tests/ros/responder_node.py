@@ -21,7 +21,7 @@ from std_msgs.msg import Header, String
 
 from geolang_ros.image_conversions import numpy_to_image
 from geolang_ros.node_main import run_node
-from geolang_ros.qos import QUERY_QOS, RESULT_QOS
+from geolang_ros.qos import QUERY_QOS, RESULT_PUBLISHER_QOS
 from geolang_ros.query_client import QUERY_SERVICE, QUERY_TOPIC, RESULT_TOPIC, parse_query
 
 
@@ -59,7 +59,7 @@ class Responder(Node):
     def __init__(self) -> None:
         super().__init__('responder')
         self.count = 0
-        self.publisher = self.create_publisher(GraspResult, RESULT_TOPIC, RESULT_QOS)
+        self.publisher = self.create_publisher(GraspResult, RESULT_TOPIC, RESULT_PUBLISHER_QOS)
         self.create_subscription(String, QUERY_TOPIC, self.query_callback, QUERY_QOS)
         self.create_service(QueryGrasp, QUERY_SERVICE, self.query_grasp_callback)
         print('responder ready', flush=True)

@@ -15,7 +15,7 @@ from ros_processes import RESPONDER, start_process, stop_process
 from std_msgs.msg import String
 
 from geolang_ros.image_conversions import image_to_numpy
-from geolang_ros.qos import QUERY_QOS, RESULT_QOS
+from geolang_ros.qos import QUERY_QOS, RESULT_CALLER_QOS
 from geolang_ros.query_client import QUERY_TOPIC, RESULT_TOPIC
 
 
@@ -24,7 +24,7 @@ def test_grasp_result_crosses_processes(responder, rclpy_context):
     executor = SingleThreadedExecutor(context=rclpy_context)
     executor.add_node(node)
     received: list[GraspResult] = []
-    node.create_subscription(GraspResult, RESULT_TOPIC, received.append, RESULT_QOS)
+    node.create_subscription(GraspResult, RESULT_TOPIC, received.append, RESULT_CALLER_QOS)
     publisher = node.create_publisher(String, QUERY_TOPIC, QUERY_QOS)
     deadline = time.monotonic() + 15
     while publisher.get_subscription_count() == 0 or node.count_publishers(RESULT_TOPIC) == 0:
