@@ -23,6 +23,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from geolang_ros.executors import PooledExecutor
+from geolang_ros.teardown import exit_if_stuck
 
 
 def run_node(
@@ -49,7 +50,8 @@ def run_node(
         except (ValueError, FileNotFoundError, KeyError) as err:
             # Bad parameters or missing files: one clear line, not a traceback.
             print(f'error: {err}', file=sys.stderr)
-            return 1
+            code = 1
+            return code
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -62,18 +64,21 @@ def run_node(
             code = 1
         # else: a signal shut the context down during start-up, and rclpy calls then fail; a normal stop
     finally:
-        _tear_down(executor, node)
+        _tear_down(executor, node, code)
     return code
 
 
-def _tear_down(executor: PooledExecutor | None, node: Node | None) -> None:
-    """Shut the executor, node and context down; a second Ctrl-C while doing so must not escape."""
-    try:
-        if executor is not None:
-            executor.shutdown(timeout_sec=1.0)
-        if node is not None:
-            node.destroy_node()
-    except KeyboardInterrupt:
-        pass
-    finally:
-        rclpy.try_shutdown()
+def _tear_down(executor: PooledExecutor | None, node: Node | None, code: int) -> None:
+    """Shut the executor, node and context down; a second Ctrl-C while doing so must not escape,
+    and a DDS deadlock in it ends the process with ``code`` (geolang_ros.teardown)."""
+    name = node.get_name() if node is not None else 'node'
+    with exit_if_stuck(code, name):
+        try:
+            if executor is not None:
+                executor.shutdown(timeout_sec=1.0)
+            if node is not None:
+                node.destroy_node()
+        except KeyboardInterrupt:
+            pass
+        finally:
+            rclpy.try_shutdown()

@@ -12,11 +12,11 @@ import argparse
 import math
 import os
 import sys
-import threading
 from typing import TYPE_CHECKING
 
 from geolang_core.json_output import print_json
 from geolang_ros.query_client import QUERY_SERVICE, QUERY_TOPIC, RESULT_TOPIC
+from geolang_ros.teardown import exit_if_stuck
 
 if TYPE_CHECKING:
     from rclpy.context import Context
@@ -25,7 +25,7 @@ if TYPE_CHECKING:
     from geolang_ros.query_client import QueryClient
 
 EXIT_SUCCESS, EXIT_FAILED, EXIT_TIMEOUT = 0, 1, 2
-# The answer is printed before teardown; a teardown longer than this is a DDS deadlock, not work.
+# The answer is printed before teardown; a one-shot command gives a hung teardown less time than a node.
 TEARDOWN_LIMIT_S = 5.0
 
 
@@ -93,31 +93,12 @@ def run(args: argparse.Namespace) -> int:
     return code
 
 
-def _close(
-    client: QueryClient, node: Node, context: Context, exit_code: int, limit_s: float = TEARDOWN_LIMIT_S
-) -> None:
-    """Destroy the ROS entities; if that hangs, leave with ``exit_code`` anyway (the answer is out).
-
-    Fast DDS 2.14 can deadlock deleting a participant while a discovery callback runs (another
-    process leaving the graph at that moment): the main thread spins in ``set_listener`` waiting for
-    the callback, which waits for a lock the main thread holds. A one-shot command must not hang.
-    """
-    sys.stdout.flush()
-    sys.stderr.flush()
-    closed = threading.Event()
-
-    def give_up() -> None:
-        if not closed.wait(limit_s):
-            print(f'geolang query: ROS teardown hung for {limit_s:g} s; exiting', file=sys.stderr, flush=True)
-            os._exit(exit_code)
-
-    threading.Thread(target=give_up, name='teardown-watchdog', daemon=True).start()
-    try:
+def _close(client: QueryClient, node: Node, context: Context, exit_code: int) -> None:
+    """Destroy the ROS entities; the answer is out already, so a hung teardown only ends the process."""
+    with exit_if_stuck(exit_code, 'geolang query', limit_s=TEARDOWN_LIMIT_S):
         client.destroy()
         node.destroy_node()
         context.try_shutdown()
-    finally:
-        closed.set()
 
 
 def format_summary(result: dict) -> str:

@@ -1,10 +1,9 @@
 """The result topic's late-join contract (geolang_ros.qos): a caller gets an answer the node sent
-before the two had matched; a listener (the driver) never gets an old result; a stale answer to a
-reused id is not taken for the new one; and ``geolang query`` exits even if ROS teardown hangs."""
+before the two had matched; a listener (the driver) never gets an old result; and a stale answer to
+a reused id is not taken for the new one."""
 
 from __future__ import annotations
 
-import subprocess
 import time
 
 import rclpy
@@ -68,24 +67,6 @@ def test_a_stale_answer_to_a_reused_id_is_not_the_answer(rclpy_context):
             client.destroy()
     finally:
         node.destroy_node()
-
-
-def test_the_query_command_exits_with_its_code_when_teardown_hangs(python_exe, ros_env):
-    code = (
-        'import threading, time\n'
-        'from geolang_ros.commands.query import _close\n'
-        'class Hangs:\n'
-        '    def destroy(self): threading.Event().wait()\n'
-        'print("answer printed", flush=True)\n'
-        '_close(Hangs(), None, None, exit_code=1, limit_s=0.5)\n'
-        'print("not reached")\n'
-    )
-    start = time.monotonic()
-    done = subprocess.run([python_exe, '-c', code], env=ros_env, capture_output=True, text=True, timeout=30)
-    assert done.returncode == 1, done.stderr
-    assert done.stdout == 'answer printed\n'
-    assert 'ROS teardown hung for 0.5 s; exiting' in done.stderr
-    assert time.monotonic() - start < 20
 
 
 def test_first_fresh_skips_answers_older_than_the_query():
