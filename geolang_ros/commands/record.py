@@ -14,6 +14,7 @@ import time
 from geolang_ros.bags import BagReplayError, BagWriter
 from geolang_ros.bags.writer import STORAGES
 from geolang_ros.share_files import DataFileNotFoundError, data_folders, share_file
+from geolang_ros.teardown import TEARDOWN_LIMIT_S, exit_if_stuck
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -139,12 +140,14 @@ def run(args: argparse.Namespace) -> int:
         pass  # Ctrl-C / SIGTERM: a normal stop
     finally:
         writer.close()  # writes metadata.yaml / the mcap summary: the bag stays readable
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
     total = sum(recorder.counts.values())
     summary = ', '.join(f'{t}: {n}' for t, n in recorder.counts.items()) or 'no topics matched'
     print(
         f'wrote {args.out} ({args.storage}{", zstd" if args.compress else ""}): {total} messages ({summary})'
     )
+    # The bag is closed and reported: a hung Fast DDS teardown only ends the process.
+    with exit_if_stuck(0, 'geolang record', limit_s=TEARDOWN_LIMIT_S):
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
     return 0

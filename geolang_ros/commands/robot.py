@@ -67,19 +67,32 @@ def run(args: argparse.Namespace) -> int:
     context = Context()
     # No rclpy signal handlers: Ctrl-C raises KeyboardInterrupt, which the CLI turns into exit 130.
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    robot: RobotClient | None = None
     try:
         robot = RobotClient(context, args.node)
         try:
             answer = _act(robot, args, timeout)
-        finally:
+        except AnswerTimeoutError as err:
+            _print(args, {'action': args.action, 'success': False, 'timeout': True, 'message': str(err)}, err)
+            code = EXIT_TIMEOUT
+        else:
+            _print(args, answer)
+            code = EXIT_SUCCESS if answer['success'] else EXIT_REFUSED
+    except BaseException as err:
+        _close(robot, context, exit_code=130 if isinstance(err, KeyboardInterrupt) else EXIT_REFUSED)
+        raise
+    _close(robot, context, exit_code=code)
+    return code
+
+
+def _close(robot: RobotClient | None, context: Any, exit_code: int) -> None:
+    """Destroy the ROS entities; the answer is out already, so a hung teardown only ends the process."""
+    from geolang_ros.teardown import TEARDOWN_LIMIT_S, exit_if_stuck
+
+    with exit_if_stuck(exit_code, 'geolang robot', limit_s=TEARDOWN_LIMIT_S):
+        if robot is not None:
             robot.destroy()
-    except AnswerTimeoutError as err:
-        _print(args, {'action': args.action, 'success': False, 'timeout': True, 'message': str(err)}, err)
-        return EXIT_TIMEOUT
-    finally:
         context.try_shutdown()
-    _print(args, answer)
-    return EXIT_SUCCESS if answer['success'] else EXIT_REFUSED
 
 
 def _check(args: argparse.Namespace) -> str:
