@@ -61,17 +61,25 @@ def test_box_labels_close_across_its_faces_within_the_stroke(client: int) -> Non
     R = entry.rotation
     short_axis = R[:, 1]  # the box's 5 cm side is its y
     short_yaw = math.atan2(short_axis[1], short_axis[0])
+    long_axis = R[:, 0]
+    centre = np.mean([g.candidate.centre for g in entry.grasps], axis=0)
     for g in entry.grasps:
         c = g.candidate
         assert c.opening <= GRIPPER.max_opening + 1e-9
-        assert _yaw_off(c.yaw, short_yaw) <= 16.0
+        assert abs(c.centre[2] - 0.0125) < 0.0125  # fingertips between the table and the top
+        off = _yaw_off(c.yaw, short_yaw)
+        assert off <= 31.0  # never along the 9 cm side
+        if off > 16.0:
+            # More turned only near an end, where the end face bounds what the jaws straddle.
+            assert abs(float((np.asarray(c.centre) - centre)[:2] @ long_axis[:2])) > 0.03
+            continue
         tilt = math.radians(16.0)  # a tilted jaw's slab spans more of the box along the closing axis
         assert (
             0.05 - 0.004
             <= c.object_width
             <= 0.05 / math.cos(tilt) + GRIPPER.jaw_size * math.tan(tilt) + 0.004
         )
-        assert abs(c.centre[2] - 0.0125) < 0.0125  # fingertips between the table and the top
+    assert sum(_yaw_off(g.candidate.yaw, short_yaw) <= 16.0 for g in entry.grasps) >= 0.8 * len(entry.grasps)
     # the closing angles straight across the faces are among the successes
     assert min(_yaw_off(g.candidate.yaw, short_yaw) for g in entry.grasps) < 1.0
     # deterministic: the same entry again, after other trials ran in this client
@@ -143,8 +151,8 @@ def test_placed_labels_project_onto_the_object_and_avoid_neighbours(client: int)
     pos, quat = box.pose(client)
     R = quaternion_to_matrix(quat)
     short_yaw = math.atan2(R[1, 1], R[0, 1])
-    for g in grasps:  # carried by the scene pose: across the short side, over the box
-        assert _yaw_off(g.yaw, short_yaw) <= 16.0
+    for g in grasps:  # carried by the scene pose: across the short side (or a corner), over the box
+        assert _yaw_off(g.yaw, short_yaw) <= 31.0
         local = R.T @ (np.asarray(g.centre) - pos)
         assert abs(local[0]) < 0.045 and abs(local[1]) < 0.025
         assert g.width <= GRIPPER.max_opening + 1e-9

@@ -120,7 +120,8 @@ def grasp_candidates(
         across = xy @ n
         lo_n, hi_n = float(across.min()), float(across.max())
         span = hi_n - lo_n - gripper.jaw_size  # where the jaw's middle can go, end to end
-        count = 1 if span <= 0 else min(trials.offsets, 1 + math.ceil(span / gripper.jaw_size))
+        step = trials.offset_step * gripper.jaw_size
+        count = 1 if span <= 0 else min(trials.offsets, 1 + math.ceil(span / step))
         half_jaw = gripper.jaw_size / 2
         offsets = np.linspace(lo_n + half_jaw, hi_n - half_jaw, count) if count > 1 else [(lo_n + hi_n) / 2]
         for s in offsets:

@@ -40,6 +40,10 @@ __all__ = [
 LABEL_METHODS = ('physics', 'rules')
 COLUMN_HEIGHT = 0.5  # m of the straight-down approach checked above the fingertips
 GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0  # steps through the trials in an order that spreads any prefix
+# Labels kept per object: every success up to this many (Jacquard keeps them all); fewer would leave
+# grasps that hold, between the kept ones, unmatched. The rules annotator keeps its 24.
+PHYSICS_MAX_LABELS = 64
+RULES_MAX_LABELS = 24
 
 _CACHES: dict[str, GraspCache] = {}
 
@@ -110,7 +114,7 @@ def physics_grasps(
     obj: SceneObject,
     cache: GraspCache | None = None,
     gripper: Gripper = GRIPPER,
-    max_grasps: int = 24,
+    max_grasps: int = PHYSICS_MAX_LABELS,
 ) -> list[WorldGrasp]:
     """The physics labels of ``obj`` placed by its pose, those the scene leaves room for (at most
     ``max_grasps``, spread over the trials' angles and positions)."""
@@ -150,15 +154,16 @@ def object_grasps(
     scene: Scene,
     obj: SceneObject,
     gripper: Gripper = GRIPPER,
-    max_grasps: int = 24,
+    max_grasps: int | None = None,
     labels: str = 'physics',
     cache: GraspCache | None = None,
 ) -> list[WorldGrasp]:
-    """Collision-free top-down grasps of ``obj`` in the world frame, from ``labels`` (``LABEL_METHODS``)."""
+    """Collision-free top-down grasps of ``obj`` in the world frame, from ``labels`` (``LABEL_METHODS``),
+    at most ``max_grasps`` (None: the method's own cap)."""
     if labels == 'physics':
-        return physics_grasps(client, scene, obj, cache, gripper, max_grasps)
+        return physics_grasps(client, scene, obj, cache, gripper, max_grasps or PHYSICS_MAX_LABELS)
     if labels == 'rules':
-        return rule_grasps(client, scene, obj, gripper, max_grasps)
+        return rule_grasps(client, scene, obj, gripper, max_grasps or RULES_MAX_LABELS)
     raise ValueError(f'grasp labels must be one of {LABEL_METHODS}, got {labels!r}')
 
 

@@ -55,9 +55,13 @@ class LabelTrials:
     each one gets with the simulated gripper (``geolang_core.sim.gripper``), alone on a table."""
 
     angles: int = 12  # closing angles over half a turn, from the footprint's principal axis
-    offsets: int = 4  # jaw positions across the closing axis, spread over the footprint
+    # Jaw positions across the closing axis, spread over the footprint at most ``offset_step`` jaw
+    # sizes apart (and at most ``offsets`` of them): a grasp that holds between two tried positions
+    # has no label it could match (a long object's middle went untried with four positions).
+    offsets: int = 24
+    offset_step: float = 0.5
     extra_openings: tuple[float, ...] = (0.0, 0.008)  # added to width + clearance: two openings
-    max_candidates: int = 64  # evenly thinned beyond this: the trials are the generator's main cost
+    max_candidates: int = 192  # evenly thinned beyond this: the trials are the generator's main cost
     batch: int = 64  # gripper-object pairs simulated together in one world (a rest pose at once)
     spacing: float = 0.5  # m between the pairs of a batch: far enough never to touch
     close_steps: int = 42  # the fingers (0.08 m/s) cross the widest clearance, 12 mm a side
