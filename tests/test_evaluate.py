@@ -17,6 +17,7 @@ from torch import nn
 
 sys.path.insert(0, str(Path(__file__).parent / 'data'))
 from ocid_vlg_fixture import IM_A, IM_B, SEQ_A, SEQ_B, write_ocid_vlg_fixture
+from shared_labels import LABEL_CACHE
 
 from geolang_core.camera import CameraIntrinsics
 from geolang_core.data import OCIDVLGDataset
@@ -254,7 +255,7 @@ def generated(tmp_path_factory) -> Path:
     from geolang_core.data.synth import SynthOptions, write_dataset
 
     root = tmp_path_factory.mktemp('synth')
-    options = SynthOptions(frames_per_scene=1, expressions_per_frame=2)
+    options = SynthOptions(frames_per_scene=1, expressions_per_frame=2, grasp_cache=LABEL_CACHE)
     write_dataset(root, 6, seed=5, options=options, workers=1, progress=False)
     return root
 

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from shared_labels import LABEL_CACHE
+
 from geolang_core.data.synth import SynthOptions, write_dataset
 
 # Eight scenes: one per novel pool and six seen ones, so that every split of every version holds
 # at least one scene.
 SCENES, SEED = 8, 11
-OPTIONS = SynthOptions(frames_per_scene=2, shadows=False)
+OPTIONS = SynthOptions(frames_per_scene=2, shadows=False, grasp_cache=LABEL_CACHE)
 
 
 def write_small_set(out: Path) -> Path:

@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 import pybullet as p
 import pytest
+from shared_labels import LABEL_CACHE
 from synth_set import OPTIONS, SCENES, SEED
 
 from geolang_core.camera import CameraIntrinsics, D405_640x480
@@ -352,6 +353,8 @@ def test_cli_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
                 '--frames-per-scene',
                 '1',
                 '--no-shadows',
+                '--grasp-cache',
+                str(LABEL_CACHE),
             ]
         )
         == 0

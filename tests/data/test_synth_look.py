@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 import pytest
+from shared_labels import LABEL_CACHE
 
 from geolang_core.camera import D405_640x480
 from geolang_core.data.synth import CATEGORY_BY_NAME, INSTANCES, SynthOptions
@@ -30,8 +31,8 @@ from geolang_core.data.synth.textures import (
     packaging_texture,
 )
 
-REALISTIC_OPTIONS = SynthOptions(frames_per_scene=2, shadows=False, look='realistic')
-PLAIN_OPTIONS = SynthOptions(frames_per_scene=1, shadows=False, look='plain')
+REALISTIC_OPTIONS = SynthOptions(frames_per_scene=2, shadows=False, look='realistic', grasp_cache=LABEL_CACHE)
+PLAIN_OPTIONS = SynthOptions(frames_per_scene=1, shadows=False, look='plain', grasp_cache=LABEL_CACHE)
 
 
 @pytest.fixture(scope='module')
@@ -202,7 +203,8 @@ def test_plain_look_is_untouched_by_the_realistic_one(client, tmp_path) -> None:
     generate_scene(client, before, 5, 0, 'seen', PLAIN_OPTIONS)
     generate_scene(client, tmp_path / 'realistic', 5, 0, 'seen', REALISTIC_OPTIONS)
     generate_scene(client, after, 5, 0, 'seen', PLAIN_OPTIONS)
-    generate_scene(client, default, 5, 0, 'seen', SynthOptions(frames_per_scene=1, shadows=False))
+    default_look = SynthOptions(frames_per_scene=1, shadows=False, grasp_cache=LABEL_CACHE)
+    generate_scene(client, default, 5, 0, 'seen', default_look)
     assert _tree_digest(before) == _tree_digest(after) == _tree_digest(default)
     meta = json.loads(next(before.rglob('meta/*.json')).read_text())
     assert 'look' not in meta and 'distractors' not in meta  # the plain sidecar as it always was
@@ -213,6 +215,7 @@ def test_synth_cli_takes_the_look(tmp_path, capsys) -> None:
 
     out = tmp_path / 'set'
     args = ['synth', '--out', str(out), '--scenes', '1', '--frames-per-scene', '1', '--no-shadows']
+    args += ['--grasp-cache', str(LABEL_CACHE)]
     assert main([*args, '--quiet', '--look', 'realistic']) == 0
     meta = json.loads(next(out.rglob('meta/*.json')).read_text())
     assert meta['look'] == 'realistic' and 'distractors' in meta

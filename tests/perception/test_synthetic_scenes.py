@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from shared_labels import LABEL_CACHE
 
 from geolang_core.camera import CameraIntrinsics
 from geolang_ros.demo.grading import pick_error
@@ -32,7 +33,9 @@ def dataset(tmp_path_factory) -> Path:
     from geolang_core.data.synth import SynthOptions, write_dataset
 
     root = tmp_path_factory.mktemp('synth')
-    options = SynthOptions(frames_per_scene=1, expressions_per_frame=2, isolated_fraction=1.0)
+    options = SynthOptions(
+        frames_per_scene=1, expressions_per_frame=2, isolated_fraction=1.0, grasp_cache=LABEL_CACHE
+    )
     write_dataset(root, 3, seed=3, options=options, workers=1, progress=False)
     return root
 
