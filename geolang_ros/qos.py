@@ -32,20 +32,18 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
+
+def _reliable(history: HistoryPolicy, depth: int, durability: DurabilityPolicy) -> QoSProfile:
+    """A reliable profile; every one here but the sensor data's is."""
+    return QoSProfile(
+        history=history, depth=depth, reliability=ReliabilityPolicy.RELIABLE, durability=durability
+    )
+
+
 SENSOR_DATA_QOS = qos_profile_sensor_data
-RELIABLE_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=10,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+RELIABLE_QOS = _reliable(HistoryPolicy.KEEP_LAST, 10, DurabilityPolicy.VOLATILE)
 # depth is ignored under KEEP_ALL; set for RMWs and tools that print it.
-EVERY_MESSAGE_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_ALL,
-    depth=1000,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+EVERY_MESSAGE_QOS = _reliable(HistoryPolicy.KEEP_ALL, 1000, DurabilityPolicy.VOLATILE)
 
 IMAGE_QOS = SENSOR_DATA_QOS
 CAMERA_INFO_QOS = SENSOR_DATA_QOS
@@ -55,39 +53,14 @@ RESULT_QOS = EVERY_MESSAGE_QOS
 # Results a late-matched caller can still get back: a few seconds of answers at the node's rate, and
 # a burst's ERROR_QUEUE_FULL answers; each holds a mask, so not hundreds.
 RESULT_HISTORY = 20
-RESULT_PUBLISHER_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=RESULT_HISTORY,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
-RESULT_CALLER_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_ALL,
-    depth=1000,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+RESULT_PUBLISHER_QOS = _reliable(HistoryPolicy.KEEP_LAST, RESULT_HISTORY, DurabilityPolicy.TRANSIENT_LOCAL)
+RESULT_CALLER_QOS = _reliable(HistoryPolicy.KEEP_ALL, 1000, DurabilityPolicy.TRANSIENT_LOCAL)
 OUTPUT_QOS = RELIABLE_QOS
 STATUS_QOS = RELIABLE_QOS
-TF_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=100,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-TF_STATIC_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+TF_QOS = _reliable(HistoryPolicy.KEEP_LAST, 100, DurabilityPolicy.VOLATILE)
+TF_STATIC_QOS = _reliable(HistoryPolicy.KEEP_LAST, 1, DurabilityPolicy.TRANSIENT_LOCAL)
 # A /tf_static reader keeps one message per static publisher (tf2_ros uses 100).
-TF_STATIC_LISTENER_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=100,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+TF_STATIC_LISTENER_QOS = _reliable(HistoryPolicy.KEEP_LAST, 100, DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def image_qos(depth: int) -> QoSProfile:
