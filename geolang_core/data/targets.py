@@ -24,15 +24,20 @@ DEFAULT_WIDTH_FACTOR = 100.0  # CROG trains with F = 100; OCID-VLG's own loader 
 DEFAULT_SIGMA = 3.0
 
 
+_SHIFT = 4  # sub-pixel corner precision for fillPoly
+
+
+def _region_corners(rects: np.ndarray) -> np.ndarray:
+    """fillPoly's fixed-point corners (N, 4, 2) of the regions: each rectangle at half its width."""
+    half = np.array(rects, dtype=np.float64, ndmin=2)[:, :5].copy()
+    half[:, 2] /= 2.0
+    return np.round(rect_corners(half) * (1 << _SHIFT)).astype(np.int32)
+
+
 def grasp_region_mask(rect: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
     """Boolean (H, W) region of one rectangle ``[cx, cy, w, h, theta_deg]``: half width, full height."""
-    half = np.array(rect, dtype=np.float64)[:5].copy()
-    half[2] /= 2.0
-    corners = rect_corners(half[None])[0]
     canvas = np.zeros(hw, np.uint8)
-    shift = 4  # sub-pixel corner precision for fillPoly
-    pts = np.round(corners * (1 << shift)).astype(np.int32)
-    cv2.fillPoly(canvas, [pts], 1, lineType=cv2.LINE_8, shift=shift)
+    cv2.fillPoly(canvas, [_region_corners(rect)[0]], 1, lineType=cv2.LINE_8, shift=_SHIFT)
     return canvas.astype(bool)
 
 
@@ -52,14 +57,17 @@ def grasp_target_maps(
         raise ValueError(f'width_factor must be positive, got {width_factor}')
     rects = as_rect_array(grasps)
     h, w = int(hw[0]), int(hw[1])
-    pos = np.zeros((h, w), np.float32)
-    angle = np.zeros((h, w), np.float32)
-    width = np.zeros((h, w), np.float32)
-    for rect in rects:
-        region = grasp_region_mask(rect, (h, w))
-        pos[region] = 1.0
-        angle[region] = np.radians(rect[4])
-        width[region] = np.clip(rect[2], 0.0, width_factor) / width_factor
+    # Each pixel holds the number (1-based) of the last rectangle drawn over it, 0 for none: one
+    # fillPoly per rectangle on one canvas, then every map is a lookup. Drawing each region as its
+    # own full-size mask cost three quarters of a training batch's loading with physics labels
+    # (up to 64 a target; docs/experiments.md, section 2).
+    index = np.zeros((h, w), np.int32)
+    for k, corners in enumerate(_region_corners(rects) if len(rects) else ()):
+        cv2.fillPoly(index, [corners], k + 1, lineType=cv2.LINE_8, shift=_SHIFT)
+    pos = (index > 0).astype(np.float32)
+    angle = np.concatenate([[0.0], np.radians(rects[:, 4])]).astype(np.float32)[index]
+    scaled = np.clip(rects[:, 2], 0.0, width_factor) / width_factor
+    width = np.concatenate([[0.0], scaled]).astype(np.float32)[index]
     return {
         'pos': pos,
         'quality': _smooth(pos, sigma),

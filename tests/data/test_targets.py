@@ -80,3 +80,23 @@ def test_letterboxed_targets_have_neutral_bands():
     rows, cols = np.mgrid[:320, :320]
     np.testing.assert_allclose([(q * cols).sum() / q.sum(), (q * rows).sum() / q.sum()], [160, 160], atol=0.5)
     assert boxed['sin'][160, 160] == pytest.approx(np.sin(np.radians(60)), abs=1e-3)
+
+
+def test_maps_equal_drawing_each_region_in_order():
+    # The definition, region by region (later rectangles win where they overlap), against the
+    # one-canvas drawing of grasp_target_maps: overlapping, off-image and degenerate rectangles.
+    rng = np.random.default_rng(3)
+    rects = np.column_stack([
+        rng.uniform(-20, HW[1] + 20, 80), rng.uniform(-20, HW[0] + 20, 80),
+        rng.uniform(0, 160, 80), rng.uniform(0, 30, 80), rng.uniform(-90, 90, 80),
+    ])  # fmt: skip
+    maps = grasp_target_maps(rects, HW, sigma=0)
+    pos, angle, width = (np.zeros(HW, np.float32) for _ in range(3))
+    for rect in rects:
+        region = grasp_region_mask(rect, HW)
+        pos[region], angle[region], width[region] = 1.0, np.radians(rect[4]), min(rect[2], 100.0) / 100.0
+    assert 0 < pos.sum() < pos.size  # the rectangles overlap and leave pixels free
+    np.testing.assert_array_equal(maps['pos'], pos)
+    np.testing.assert_array_equal(maps['angle'], angle)
+    np.testing.assert_array_equal(maps['width'], width)
+    np.testing.assert_array_equal(maps['sin'], np.where(pos > 0, np.sin(2 * angle), 0.0).astype(np.float32))
