@@ -62,7 +62,7 @@ def grasp_target_maps(
     # own full-size mask cost three quarters of a training batch's loading with physics labels
     # (up to 64 a target; docs/experiments.md, section 2).
     index = np.zeros((h, w), np.int32)
-    for k, corners in enumerate(_region_corners(rects) if len(rects) else ()):
+    for k, corners in enumerate(_region_corners(rects)):
         cv2.fillPoly(index, [corners], k + 1, lineType=cv2.LINE_8, shift=_SHIFT)
     pos = (index > 0).astype(np.float32)
     angle = np.concatenate([[0.0], np.radians(rects[:, 4])]).astype(np.float32)[index]
