@@ -10,7 +10,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export FASTRTPS_DEFAULT_PROFILES_FILE := $(CURDIR)/config/fastdds.xml
 export PYTHONUNBUFFERED := 1
 
-.PHONY: setup test demo docs-pictures bench lint format clean distclean bags shipped-checkpoint eval-shipped real-transfer-checkpoint
+.PHONY: setup test demo docs-pictures bench lint format clean distclean bags shipped-checkpoint score real-transfer-checkpoint
 
 setup: $(STAMP)
 
@@ -41,7 +41,7 @@ bags: setup
 shipped-checkpoint: setup
 	$(VPY) -m geolang_core.cli synth --out data/synth_train2k --scenes 2000 --seed 1000 --workers 2
 	$(VPY) -m geolang_core.cli train --config configs/train/tiny_semantic_aux.yaml --data data/synth_train2k \
-	    --out runs/semantic-aux --threads 2 --workers 1
+	    --out runs/semantic-aux --threads 2 --workers 0
 	cp runs/semantic-aux/best_iou.safetensors geolang_core/checkpoints/geolang-tiny-synth.safetensors
 	cp runs/semantic-aux/best_iou.json geolang_core/checkpoints/geolang-tiny-synth.json
 
@@ -63,16 +63,18 @@ real-transfer-checkpoint: setup
 	  || exit 1; \
 	echo "real-transfer-checkpoint: training budget $$budget min"; \
 	$(VPY) -m geolang_core.cli train --config configs/train/real_transfer.yaml --data $(REAL_TRANSFER_DATA) \
-	    --out runs/real-transfer --threads 2 --workers 1 --time-budget $$budget $(REAL_TRANSFER_ARGS)
+	    --out runs/real-transfer --threads 2 --workers 0 --time-budget $$budget $(REAL_TRANSFER_ARGS)
 
-# Score the shipped checkpoint on a fresh synthetic set (a seed not used in training): first what
-# ships (GeoLanGPredictor's defaults), then the paper's protocol (the model's own masks and grasps).
-eval-shipped: setup
-	$(VPY) -m geolang_core.cli synth --out data/synth_eval --scenes 150 --seed 777 --workers 2
-	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version multiple --split test
-	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version novel-instances --split test
-	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version multiple --split test --model-only
-	$(VPY) -m geolang_core.cli eval --data data/synth_eval --version novel-instances --split test --model-only
+# Score a checkpoint once on fresh seeds, every figure we report (geolang score; about 40 min on a
+# 2-core CPU with five simtrial seeds): make score SEED=S SIM_SEEDS="A B C D E" [CHECKPOINT=...]
+# SEED and SIM_SEEDS must never have been used for a choice (docs/experiments.md lists the used ones).
+CHECKPOINT ?= geolang_core/checkpoints/geolang-tiny-synth.safetensors
+SIM_SEEDS ?=
+REAL_BOXES := ../shared/fixtures/real_rgbd
+score: setup
+	@if [ -z "$(SEED)" ]; then echo 'make score: give SEED=<a fresh seed> (and SIM_SEEDS="...")' >&2; exit 2; fi
+	$(VPY) -m geolang_core.cli score --checkpoint $(CHECKPOINT) --seed $(SEED) --sim-seeds $(SIM_SEEDS) \
+	    $(if $(wildcard $(REAL_BOXES)/queries.json),--real $(REAL_BOXES))
 
 lint: setup
 	$(VENV)/bin/ruff check geolang_core geolang_ros tests launch

@@ -25,6 +25,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     'calibrate': ('geolang_core.commands.calibrate', 'solve or convert a hand-eye calibration'),
     'simtrial': ('geolang_core.commands.simtrial', 'simulated grasp trials in pybullet (Table 4)'),
+    'score': (
+        'geolang_core.commands.score',
+        'score a checkpoint once on fresh seeds (every reported figure)',
+    ),
     'bench': ('geolang_core.commands.bench', 'benchmarks: model, node, dobot, replay'),
     'launch': ('geolang_ros.commands.launch', 'start a node set from a YAML launch file'),
     'query': ('geolang_ros.commands.query', 'send a language query and print its GraspResult'),

@@ -164,6 +164,21 @@ def test_time_budget_stops_early_and_still_saves(dataset_root, tmp_path):
     assert (out / 'train_state.safetensors').is_file()
 
 
+def test_channels_last_trains_the_same_values_and_saves_plain_tensors(dataset_root, tmp_path):
+    runs = {}
+    for layout in (False, True):
+        out = tmp_path / f'layout-{layout}'
+        train(load_config(SMOKE, data=str(dataset_root), out=str(out), channels_last=layout, steps=3))
+        history = json.loads((out / 'history.json').read_text())
+        runs[layout] = ([r['loss'] for r in history['train']], _weights(out / 'last.safetensors'))
+    (plain_losses, plain), (nhwc_losses, nhwc) = runs[False], runs[True]
+    # Steps 2 and 3 see the weights the first updates made: equal losses mean equal values and updates.
+    assert nhwc_losses == pytest.approx(plain_losses, rel=1e-4)
+    assert {k: v.shape for k, v in nhwc.items()} == {k: v.shape for k, v in plain.items()}
+    assert any(v.dim() == 4 for v in nhwc.values())  # convolution weights, the ones the layout changes
+    assert all(v.is_contiguous() for v in nhwc.values())
+
+
 def test_image_groups_with_bf16_train_and_count_image_batches(dataset_root, tmp_path):
     out = tmp_path / 'groups'
     config = load_config(SMOKE, data=str(dataset_root), out=str(out), images_per_batch=1, bf16=True)

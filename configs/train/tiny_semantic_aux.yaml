@@ -27,7 +27,7 @@ model_overrides: {backbone.appearance_prior: mobilenet_v2, text.train_layers: 2,
 augment: true
 val_every: 1000
 val_limit: 300
-workers: 1
+workers: 0            # load in this process: on 2 cores a loader worker stalls torch's threads
 threads: 2
 time_budget_min: 100
 log_every: 20

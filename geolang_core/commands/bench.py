@@ -15,6 +15,7 @@ PASS_UNKNOWN_ARGS = True
 TARGETS: dict[str, str] = {
     'model': 'geolang_core.bench.model',
     'predictor': 'geolang_core.bench.predictor',
+    'train': 'geolang_core.bench.train',
     'node': 'geolang_ros.bench.node',
     'dobot': 'geolang_ros.bench.dobot',
     'replay': 'geolang_ros.bench.replay',

@@ -40,7 +40,7 @@ CONFIG_OPTIONS = (
     *('data', 'version', 'preset', 'out', 'epochs', 'steps', 'batch_size', 'lr', 'backbone_lr_mult'),
     *('text_lr_mult', 'init_from'),
     *('milestones', 'gamma', 'seed', 'resume', 'val_every', 'val_limit', 'train_limit', 'workers'),
-    *('threads', 'device', 'time_budget_min', 'augment', 'mirror', 'amp', 'log_every'),
+    *('threads', 'device', 'time_budget_min', 'augment', 'mirror', 'amp', 'log_every', 'channels_last'),
 )
 
 
@@ -87,6 +87,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help='mirror each image group left-right with probability P, left/right swapped in its sentences',
     )
     parser.add_argument('--amp', action='store_true', default=None, help='mixed precision (CUDA only)')
+    parser.add_argument(
+        '--channels-last',
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help='CPU: NHWC weights and images (default on: faster convolutions, the same values)',
+    )
     parser.add_argument(
         '--set',
         dest='model_set',

@@ -60,6 +60,10 @@ class TrainConfig:
     # elsewhere it is emulated and about ten times slower than fp32 (docs/experiments.md).
     bf16: bool | str = False
     sync_bn: bool = True  # CUDA DDP only (SyncBatchNorm has no CPU kernel)
+    # CPU runs: channels-last (NHWC) weights and images, on which oneDNN's convolutions are faster (a
+    # step x0.95 on a 2-core AVX2 CPU, docs/experiments.md); the values, and so checkpoints, are the
+    # same. Not applied on CUDA, where it was never measured.
+    channels_last: bool = True
     time_budget_min: float = 0.0  # > 0: stop (and save) before this much wall time has passed
     augment: bool = False  # light photometric jitter and zoom; never flips (see mirror)
     # Probability of mirroring a training image group left-right, left/right words swapped in its

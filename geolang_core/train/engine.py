@@ -108,6 +108,7 @@ class Trainer:
             elif config.bf16 == 'auto':
                 tqdm.write(f'[train] bf16 auto: {"on (native bf16)" if native else "off (no native bf16)"}')
         self.state = self._load_state() if config.resume else None
+        self.channels_last = config.channels_last and self.device.type == 'cpu'
         self.model = self._build_model()
         self.core = self.model  # the unwrapped module (tokenize, config, checkpoints)
         self.train_set = OCIDVLGDataset(
@@ -189,7 +190,8 @@ class Trainer:
             if self.config.model_overrides:
                 model_config = apply_overrides(model_config, self.config.model_overrides)
             model = build_model(model_config)
-        return model.to(self.device).train()
+        model = model.to(self.device).train()
+        return model.to(memory_format=torch.channels_last) if self.channels_last else model
 
     def _val_set(self) -> OCIDVLGDataset | None:
         path = (
@@ -298,10 +300,11 @@ class Trainer:
         if 'semantic' in batch:
             targets['semantic'] = batch['semantic'].to(dev)
         image_index = batch.get('image_index')
+        layout = torch.channels_last if self.channels_last else torch.contiguous_format
         with self._autocast():
             outputs = self.model(
-                batch['rgb'].to(dev),
-                batch['depth'].to(dev),
+                batch['rgb'].to(dev, memory_format=layout),
+                batch['depth'].to(dev, memory_format=layout),
                 tokens['input_ids'].to(dev),
                 tokens['attention_mask'].to(dev),
                 None if image_index is None else image_index.to(dev),
