@@ -95,7 +95,16 @@ def plan_steps(plan: ScorePlan) -> list[Step]:
         boxes = ['eval-boxes', '--data', str(plan.real), '--checkpoint', plan.checkpoint, '--json']
         steps.append(Step('eval-boxes', _cli(*boxes)))
     first = plan.set_dir(plan.looks[0]) if plan.looks else None
-    bench = ['bench', 'predictor', '--json', '--checkpoints', *_baseline(plan), plan.checkpoint]
+    references = _baseline(plan)
+    same = Path(references[0]).resolve() == Path(plan.checkpoint).resolve()
+    bench = [
+        'bench',
+        'predictor',
+        '--json',
+        '--checkpoints',
+        *references,
+        *([] if same else [plan.checkpoint]),
+    ]
     bench += ['--items', str(plan.bench_items)]
     if first is not None:
         bench += ['--data', str(first), '--split', 'test']

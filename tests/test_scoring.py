@@ -43,6 +43,9 @@ def test_the_steps_are_the_commands_a_user_runs(tmp_path):
     latency = steps['latency']
     assert latency[latency.index('--checkpoints') + 1 :][:2] == ['base', 'cand.safetensors']
     assert len(steps) == 2 + 2 * 3 * 2 + 2 + 1 + 1
+    # The candidate is the baseline: timed once.
+    alone = plan_steps(_plan(tmp_path, baseline='cand.safetensors'))[-1].argv
+    assert alone[alone.index('--checkpoints') + 1 :][:2] == ['cand.safetensors', '--items']
 
 
 def _fake_runner(calls: list[list[str]], fail: str | None = None):
