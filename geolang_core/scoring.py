@@ -26,6 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from geolang_core.json_output import dumps_json
+
 VERSIONS = ('multiple', 'novel-instances', 'novel-classes')
 LOOKS = ('plain', 'realistic')
 
@@ -63,6 +65,7 @@ class Step:
     name: str
     argv: list[str]
     needs: Path | None = None  # a split file; the step is skipped (n = 0) when it has no expressions
+    reports: bool = True  # prints a JSON summary as its last JSON line
 
 
 def _cli(*args: str) -> list[str]:
@@ -77,7 +80,7 @@ def plan_steps(plan: ScorePlan) -> list[Step]:
         synth += ['--seed', str(plan.seed_of(look)), '--look', look, '--workers', str(plan.workers)]
         if plan.grasp_cache is not None:
             synth += ['--grasp-cache', str(plan.grasp_cache)]
-        steps.append(Step(f'synth/{look}', _cli(*synth, '--quiet')))
+        steps.append(Step(f'synth/{look}', _cli(*synth, '--quiet'), reports=False))
     for look in plan.looks:
         data = plan.set_dir(look)
         for version in plan.versions:
@@ -95,29 +98,22 @@ def plan_steps(plan: ScorePlan) -> list[Step]:
         boxes = ['eval-boxes', '--data', str(plan.real), '--checkpoint', plan.checkpoint, '--json']
         steps.append(Step('eval-boxes', _cli(*boxes)))
     first = plan.set_dir(plan.looks[0]) if plan.looks else None
-    references = _baseline(plan)
-    same = Path(references[0]).resolve() == Path(plan.checkpoint).resolve()
-    bench = [
-        'bench',
-        'predictor',
-        '--json',
-        '--checkpoints',
-        *references,
-        *([] if same else [plan.checkpoint]),
-    ]
-    bench += ['--items', str(plan.bench_items)]
+    reference = _baseline(plan)
+    same = Path(reference).resolve() == Path(plan.checkpoint).resolve()
+    checkpoints = [reference] if same else [reference, plan.checkpoint]
+    bench = ['bench', 'predictor', '--json', '--checkpoints', *checkpoints, '--items', str(plan.bench_items)]
     if first is not None:
         bench += ['--data', str(first), '--split', 'test']
     steps.append(Step('latency', _cli(*bench)))
     return steps
 
 
-def _baseline(plan: ScorePlan) -> list[str]:
+def _baseline(plan: ScorePlan) -> str:
     if plan.baseline is not None:
-        return [plan.baseline]
+        return plan.baseline
     from geolang_core.predictor import default_checkpoint
 
-    return [str(default_checkpoint())]
+    return str(default_checkpoint())
 
 
 def _expressions(split: Path) -> int:
@@ -155,10 +151,10 @@ def run_plan(
             raise ScoreError(
                 f'{step.name} failed (exit {done.returncode}): {" ".join(step.argv)}\n' + '\n'.join(tail)
             )
-        record = _last_json(done.stdout) if not step.name.startswith('synth/') else {}
+        record = _last_json(done.stdout) if step.reports else {}
         record['seconds'] = round(time.monotonic() - t0, 1)
         results['steps'][step.name] = record
-        (plan.out / 'score.json').write_text(json.dumps(results, indent=1))
+        (plan.out / 'score.json').write_text(dumps_json(results, indent=1))
     return results
 
 
