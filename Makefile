@@ -36,7 +36,7 @@ bench: setup
 bags: setup
 	$(VPY) -m geolang_ros.demo.make_bags --out bags/ --seed 7
 
-# Reproduce the shipped checkpoint from scratch (about 2 h on a 2-core CPU: 17 min data with physics
+# Reproduce the shipped checkpoint from scratch (about 2 h on a 2-core CPU: 12-17 min data with physics
 # labels, 100 min training; the steps that fit depend on the CPU: native bf16 about 1.7x fp32).
 shipped-checkpoint: setup
 	$(VPY) -m geolang_core.cli synth --out data/synth_train2k --scenes 2000 --seed 1000 --workers 2

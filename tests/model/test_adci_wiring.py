@@ -169,7 +169,7 @@ def test_the_paper_wiring_trains_and_round_trips_through_a_checkpoint(tmp_path, 
     assert all(torch.equal(a[k], b[k]) for k in TASKS)
 
 
-def test_the_shipped_checkpoint_gives_its_recorded_outputs_bit_for_bit():
+def test_the_shipped_checkpoint_gives_its_recorded_outputs():
     with safe_open(str(REFERENCE), 'pt') as f:
         recorded = f.metadata()
     sha = file_sha256(SHIPPED.with_suffix('.safetensors'))
@@ -181,15 +181,10 @@ def test_the_shipped_checkpoint_gives_its_recorded_outputs_bit_for_bit():
     assert wiring == recorded.get('adci_inputs', 'stage')
     reference = load_file(str(REFERENCE))
     out = _shipped_outputs(model)
-    same_kernels = (
-        recorded['torch'] == torch.__version__
-        and recorded['cpu_capability'] == torch.backends.cpu.get_cpu_capability()
-    )
+    # Not bit for bit: the same torch and capability string still pick other oneDNN kernels on CPUs
+    # with other ISA extensions (8.6e-6 apart seen between two AVX512 EPYCs), which sum in another order.
     for key in TASKS:
-        if same_kernels:
-            assert torch.equal(out[key], reference[key]), key
-        else:  # another torch or other CPU kernels may sum in another order
-            assert torch.allclose(out[key], reference[key], rtol=0, atol=1e-4), key
+        assert torch.allclose(out[key], reference[key], rtol=0, atol=1e-4), key
     # and the wiring is what decides: the other wiring on the same weights gives other outputs
     model.config.adci.inputs = 'stage' if wiring == 'geometry' else 'geometry'
     moved = _shipped_outputs(model)
