@@ -57,11 +57,9 @@ class Graph:
         for key, (topic, msg_type) in OUTPUTS.items():
             self.helper.create_subscription(msg_type, topic, self._recorder(key), qos.RESULT_QOS)
         self.streaming = False
-        self.tool_pose: np.ndarray | None = None  # T_base_tool sent with every frame's stamp
-        # How the tool pose travels: 'topic' (PoseStamped on /dobot/tool_pose) or 'tf' (base_link ->
-        # Link6 on /tf, as the driver publishes it); its stamp is the frame's less tool_pose_lag_s.
-        self.tool_pose_via = 'tf'
-        self.tool_pose_lag_s = 0.0
+        # The tool pose sent with every frame, set by feed_tool_pose as one tuple so that the timer
+        # thread never sees a pose with another test's way or lag.
+        self._tool_feed: tuple[np.ndarray, str, float] | None = None
         self.helper.create_timer(0.1, self._tick)
         self.executor = PooledExecutor(num_threads=4, context=context)
         self.executor.add_node(self.helper)
@@ -80,14 +78,23 @@ class Graph:
         if not self.streaming:
             return
         stamp = self.camera.publish()
-        if self.tool_pose is not None:
-            at_ns = stamp.sec * 1_000_000_000 + stamp.nanosec - int(self.tool_pose_lag_s * 1e9)
-            self.publish_tool_pose(self.tool_pose, at_ns)
+        feed = self._tool_feed
+        if feed is not None:
+            T_base_tool, via, lag_s = feed
+            at_ns = stamp.sec * 1_000_000_000 + stamp.nanosec - int(lag_s * 1e9)
+            self.publish_tool_pose(T_base_tool, at_ns, via)
 
-    def publish_tool_pose(self, T_base_tool: np.ndarray, at_ns: int) -> None:
+    def feed_tool_pose(self, T_base_tool: np.ndarray | None, via: str = 'tf', lag_s: float = 0.0) -> None:
+        """Send ``T_base_tool`` with every frame (None stops it), stamped ``lag_s`` before the frame.
+
+        ``via`` is 'tf' (base_link -> Link6 on /tf, as the driver publishes it) or 'topic'
+        (PoseStamped on /dobot/tool_pose)."""
+        self._tool_feed = None if T_base_tool is None else (T_base_tool, via, lag_s)
+
+    def publish_tool_pose(self, T_base_tool: np.ndarray, at_ns: int, via: str = 'tf') -> None:
         header = Header()
         header.stamp.sec, header.stamp.nanosec = divmod(at_ns, 1_000_000_000)
-        if self.tool_pose_via == 'tf':
+        if via == 'tf':
             self.tf_pub.publish(
                 TFMessage(transforms=[transform_msg(T_base_tool, 'base_link', 'Link6', header)])
             )
@@ -116,7 +123,7 @@ class Graph:
         return self.node
 
     def stop_node(self) -> None:
-        self.tool_pose, self.tool_pose_via, self.tool_pose_lag_s = None, 'tf', 0.0
+        self._tool_feed = None
         if self.node is not None:
             self.executor.remove_node(self.node)
             self.node.destroy_node()

@@ -175,8 +175,10 @@ def test_a_tool_pose_too_far_in_time_from_the_frame_gives_an_invalid_base_grasp(
     predictor, streaming, tmp_path
 ):
     graph = streaming
-    graph.tool_pose = _eye_in_hand(graph, predictor, tmp_path)
-    graph.tool_pose_lag_s = 0.5  # feedback stamped half a second before each frame
+    # Feedback stamped 3 s before each frame. A smaller lag can pass honestly: the query may use a
+    # frame up to max_frame_age (0.5 s) old, and by the time it is resolved the feedback stamped at
+    # that frame may have come in with a later one.
+    graph.feed_tool_pose(_eye_in_hand(graph, predictor, tmp_path), lag_s=3.0)
     graph.wait_for(lambda: graph.node.counters.tool_poses > 2, 5, 'tool poses')
     result = graph.query('the red box', 'late')
     _invalid(result, 's from the frame stamp (limit 0.200 s)')
@@ -185,7 +187,7 @@ def test_a_tool_pose_too_far_in_time_from_the_frame_gives_an_invalid_base_grasp(
 def test_the_arm_moving_after_the_frame_gives_an_invalid_base_grasp(predictor, streaming, tmp_path):
     graph = streaming
     T_base_tool = _eye_in_hand(graph, predictor, tmp_path, max_frame_age=10.0)
-    graph.tool_pose = T_base_tool
+    graph.feed_tool_pose(T_base_tool)
     graph.wait_for(lambda: graph.node.counters.tool_poses > 2, 5, 'tool poses')
     assert graph.query('the red box', 'still').base_grasp_valid  # before: the same frames are fine
     # The camera stops (a replayed bag ends, a USB hiccup) while the arm goes on: the newest frame
@@ -206,7 +208,7 @@ def test_a_tool_pose_from_the_posestamped_topic_still_works(predictor, streaming
     T_base_tool = _eye_in_hand(
         graph, predictor, tmp_path, tool_pose_topic='/dobot/tool_pose', tool_pose_from_tf=False
     )
-    graph.tool_pose, graph.tool_pose_via = T_base_tool, 'topic'
+    graph.feed_tool_pose(T_base_tool, via='topic')
     graph.wait_for(lambda: graph.node.counters.tool_poses > 2, 5, 'tool poses')
     result = graph.query('the red box', 'topic')
     assert result.base_grasp_valid and result.base_grasp_invalid_reason == '', result.message

@@ -124,12 +124,12 @@ def test_eye_in_hand_composes_the_tool_pose_at_the_frame_stamp(predictor, stream
     assert 'no tool pose received yet' in missing.message
     assert missing.candidates  # the camera-frame result is still there
     T_base_tool = _transform(1.2, [0.3, 0.2, 0.8], looking_down=True)
-    graph.tool_pose = T_base_tool
+    graph.feed_tool_pose(T_base_tool)
     try:
         graph.wait_for(lambda: graph.node.counters.tool_poses > 2, 5, 'tool poses')
         result = graph.query('the red box', 'eih')
     finally:
-        graph.tool_pose = None
+        graph.feed_tool_pose(None)
     assert result.base_grasp_valid, result.message
     T_cam_grasp = matrix_from_pose(result.candidates[0].pose.pose)
     expected = T_base_tool @ T_tool_cam @ T_cam_grasp

@@ -99,7 +99,7 @@ def test_the_bundled_calibration_is_on_tf_static_and_grasps_on_tf(predictor, gra
 
     # The tool pose comes from base_link -> Link6 on /tf, as the driver publishes it.
     T_base_tool = _transform(0.7, [0.35, 0.05, 0.75], looking_down=True)
-    graph.tool_pose, graph.tool_pose_via = T_base_tool, 'tf'
+    graph.feed_tool_pose(T_base_tool, via='tf')
     graph.streaming = True
     try:
         graph.wait_for(lambda: graph.node.counters.tool_poses > 2, 5, 'tool poses from /tf')
