@@ -58,7 +58,7 @@ class Graph:
             self.helper.create_subscription(msg_type, topic, self._recorder(key), qos.RESULT_QOS)
         self.streaming = False
         # The tool pose sent with every frame, set by feed_tool_pose as one tuple so that the timer
-        # thread never sees a pose with another test's way or lag.
+        # thread never sees a pose with another test's transport or lag.
         self._tool_feed: tuple[np.ndarray, str, float] | None = None
         self.helper.create_timer(0.1, self._tick)
         self.executor = PooledExecutor(num_threads=4, context=context)
