@@ -24,6 +24,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="'plain' (default): flat colours on a plain table, the shipped checkpoint's training look; "
         "'realistic': textures, backdrop, distractors, lights, sensor and stereo-depth effects",
     )
+    parser.add_argument(
+        '--catalogue',
+        choices=('core', 'extended'),
+        default='core',
+        help="'core' (default): the categories of the evaluation sets and simulated trials; "
+        "'extended': adds six seen everyday kinds (tissue box, juice box, jar, sponge, glue stick, "
+        'banana), for training sets',
+    )
     parser.add_argument('--no-shadows', action='store_true', help='skip shadows: about 2x faster renders')
     parser.add_argument(
         '--grasp-labels',
@@ -65,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
         isolated_fraction=args.isolated_fraction,
         shadows=not args.no_shadows,
         look=args.look,
+        catalogue=args.catalogue,
         grasp_labels=args.grasp_labels,
         grasp_cache=args.grasp_cache,
     )

@@ -20,6 +20,7 @@ from geolang_core.data.synth.objects import (
     INSTANCES,
     NOVEL_CLASSES,
     NOVEL_INSTANCES,
+    catalogue_instances,
     is_seen,
     scene_pools,
 )
@@ -102,21 +103,22 @@ def test_novel_tests_refer_to_held_out_objects_only(synth_root: Path) -> None:
 
 def test_class_dict_imports_as_the_official_loader_and_crog_import_it(synth_root: Path) -> None:
     module = import_class_dict(synth_root)
+    core = {n: INSTANCES[n] for n in catalogue_instances('core')}  # the set's catalogue
     cnames, subnames, to_class = module.cnames, module.subnames, module.instance_to_class
     assert next(iter(cnames.items())) == ('background', '0')
     assert all(isinstance(v, str) for v in cnames.values())
     idx_to_class = {int(v): k for k, v in cnames.items()}
     assert sorted(idx_to_class) == list(range(len(CATEGORIES) + 1))
     assert next(iter(subnames.items())) == ('background', 0)
-    assert sorted(subnames.values()) == list(range(len(INSTANCES) + 1))
-    assert set(subnames) == {'background', *INSTANCES}
+    assert sorted(subnames.values()) == list(range(len(core) + 1))
+    assert set(subnames) == {'background', *core}
     assert all(isinstance(k, int) and isinstance(v, int) for k, v in to_class.items())
     assert module.sub_to_class == to_class, "CROG's name for the same map"
-    for name, spec in INSTANCES.items():
+    for name, spec in core.items():
         assert idx_to_class[to_class[subnames[name]]] == spec.category
     assert set(module.unseen_classes) == NOVEL_CLASSES
-    assert set(module.unseen_instances) == {n for n in INSTANCES if not is_seen(n)}
-    assert set(module.seen_instances) == {n for n in INSTANCES if is_seen(n)}
+    assert set(module.unseen_instances) == {n for n in core if not is_seen(n)}
+    assert set(module.seen_instances) == {n for n in core if is_seen(n)}
     assert set(module.seen_classes) | set(module.unseen_classes) == {c.name for c in CATEGORIES}
     for version in VERSIONS:
         for split in SPLITS:

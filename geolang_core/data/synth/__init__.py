@@ -28,7 +28,7 @@ The pieces are reusable, e.g. by the simulated grasp trials and the bag builder:
     views = synth.object_views(scene.objects, instance_map)
     exprs = synth.make_expressions(views, synth.surface_gaps(client, scene), rng, [target.mask_id])
 
-Modules: ``objects`` (catalogue, ``NOVEL_INSTANCES``, ``TRIAL_GROUPS``), ``physics`` (every
+Modules: ``objects`` (the catalogues, ``NOVEL_INSTANCES``, ``TRIAL_GROUPS``), ``physics`` (every
 physical constant and the gripper), ``colours``, ``geometry`` (surface points), ``bodies``
 (pybullet bodies), ``scene`` (``SceneSpec``, ``build_scene``), ``camera`` (poses, matrices),
 ``render`` (``render_view``), ``depth_noise``, ``grasps`` (labels of scene objects and their
@@ -47,6 +47,7 @@ from __future__ import annotations
 from geolang_core.lazy_exports import lazy_exports
 
 _EXPORTS = {
+    'CATALOGUES': 'geolang_core.data.synth.objects',
     'CATEGORIES': 'geolang_core.data.synth.objects',
     'CATEGORY_BY_NAME': 'geolang_core.data.synth.objects',
     'GRIPPER': 'geolang_core.data.synth.physics',
@@ -56,6 +57,7 @@ _EXPORTS = {
     'NOVEL_INSTANCES': 'geolang_core.data.synth.objects',
     'PHYSICS': 'geolang_core.data.synth.physics',
     'TRIAL_GROUPS': 'geolang_core.data.synth.objects',
+    'EXTENDED_CATEGORIES': 'geolang_core.data.synth.objects',
     'DatasetSummary': 'geolang_core.data.synth.writer',
     'DepthNoise': 'geolang_core.data.synth.depth_noise',
     'Expression': 'geolang_core.data.synth.expressions',
@@ -70,6 +72,7 @@ _EXPORTS = {
     'SynthOptions': 'geolang_core.data.synth.generate',
     'WorldGrasp': 'geolang_core.data.synth.grasps',
     'build_scene': 'geolang_core.data.synth.scene',
+    'catalogue_instances': 'geolang_core.data.synth.objects',
     'd405_depth_mm': 'geolang_core.data.synth.depth_noise',
     'generate_scene': 'geolang_core.data.synth.generate',
     'grasp_rectangle': 'geolang_core.data.synth.grasps',

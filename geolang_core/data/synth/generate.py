@@ -16,7 +16,7 @@ from geolang_core.data.synth.depth_noise import DepthNoise, d405_depth_mm
 from geolang_core.data.synth.expressions import Gaps, make_expressions, object_views
 from geolang_core.data.synth.grasps import WorldGrasp, image_grasps, label_cache, scene_grasps
 from geolang_core.data.synth.look import LOOKS, dress_scene, look_rng, render_frame, scene_spec
-from geolang_core.data.synth.objects import NOVEL_CLASSES, NOVEL_INSTANCES, scene_pools
+from geolang_core.data.synth.objects import CATALOGUES, NOVEL_CLASSES, NOVEL_INSTANCES, scene_pools
 from geolang_core.data.synth.render import Lighting, render_view
 from geolang_core.data.synth.scene import Scene, SceneSpec, build_scene
 from geolang_core.transforms import matrix_to_quaternion
@@ -36,6 +36,9 @@ class SynthOptions:
     # 'plain': the look the shipped checkpoint was trained on; 'realistic': domain randomisation
     # towards real frames (geolang_core.data.synth.look)
     look: str = 'plain'
+    # 'core': the categories every evaluation set and simulated trial draws from; 'extended' adds
+    # seen everyday kinds (objects.EXTENDED_CATEGORIES), for training sets only
+    catalogue: str = 'core'
     grasp_labels: str = 'physics'  # 'rules': the geometric annotator, only to compare against
     # The physics labels' cache, relative to the output folder (an absolute path to share one
     # across datasets); None keeps it in memory only.
@@ -44,6 +47,9 @@ class SynthOptions:
     def __post_init__(self) -> None:
         if self.look not in LOOKS:
             msg = f'look must be one of {LOOKS}, got {self.look!r}'
+            raise ValueError(msg)
+        if self.catalogue not in CATALOGUES:
+            msg = f'catalogue must be one of {tuple(CATALOGUES)}, got {self.catalogue!r}'
             raise ValueError(msg)
 
 
@@ -150,7 +156,7 @@ def generate_scene(
     setting = 'isolated' if rng.uniform() < options.isolated_fraction else 'cluttered'
     dress_rng = look_rng(seed, index) if options.look == 'realistic' else None
     spec = options.spec if dress_rng is None else scene_spec(options.spec, dress_rng)
-    instances, primaries = scene_pools(pool)
+    instances, primaries = scene_pools(pool, options.catalogue)
     scene = build_scene(client, rng, setting, instances=instances, primary_instances=primaries, spec=spec)
     dressing = None if dress_rng is None else dress_scene(client, scene, dress_rng, spec)
     cache = label_cache(out / options.grasp_cache if options.grasp_cache is not None else None)

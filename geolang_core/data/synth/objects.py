@@ -407,8 +407,96 @@ CATEGORIES: tuple[CategorySpec, ...] = (
     ),
 )
 
-CATEGORY_BY_NAME: dict[str, CategorySpec] = {c.name: c for c in CATEGORIES}
-INSTANCES: dict[str, InstanceSpec] = {i.name: i for c in CATEGORIES for i in c.instances}
+
+def _banana(length: float, thick: float) -> tuple[Part, ...]:
+    # Three ellipsoids overlapping by a third along a shallow arc: a curved, tapering fruit.
+    r = thick / 2.0
+    seg = length / 3.6  # centre spacing; each semi-axis 0.8 seg, so the three span ``length``
+    ends = 0.8 * r  # the ends are thinner than the middle
+    return (
+        Part('mesh', (0.8 * seg, ends, ends), (-seg, 0.35 * r, ends), (0.0, 0.0, 0.35), 'sphere_smooth.obj'),
+        Part('mesh', (0.8 * seg, r, r), (0.0, 0.0, r), mesh='sphere_smooth.obj'),
+        Part('mesh', (0.8 * seg, ends, ends), (seg, 0.35 * r, ends), (0.0, 0.0, -0.35), 'sphere_smooth.obj'),
+    )
+
+
+# More everyday kinds of object, named and seen in training only (never a test target of the novel
+# splits, never in simulated trials): with them a query's noun separates more kinds than the core
+# fourteen seen ones, as in OCID-VLG's 31 classes. They are drawn only by ``catalogue='extended'``,
+# so that the core catalogue's worlds (the evaluation sets, simulated trials, bags and tests) stay
+# as they were.
+EXTENDED_CATEGORIES: tuple[CategorySpec, ...] = (
+    CategorySpec(
+        'tissue_box',
+        ('tissue box', 'kleenex'),
+        '',
+        _instances(
+            'tissue_box',
+            ('white', 'blue', 'pink', 'green', 'yellow'),
+            [_box(0.12, 0.07, 0.06), _box(0.1, 0.065, 0.08)],
+            LYING,
+        ),
+    ),
+    CategorySpec(
+        'juice_box',
+        ('juice box', 'drink carton'),
+        '',
+        _instances(
+            'juice_box',
+            ('orange', 'red', 'green', 'yellow', 'purple'),
+            [_box(0.062, 0.04, 0.105), _box(0.052, 0.034, 0.085)],
+        ),
+    ),
+    CategorySpec(
+        'jar',
+        ('jar', 'jam jar'),
+        '',
+        _instances(
+            'jar',
+            ('red', 'orange', 'purple', 'green', 'yellow', 'white'),
+            [(_cyl(0.032, 0.07), _cyl(0.034, 0.015, 0.07)), (_cyl(0.037, 0.055), _cyl(0.039, 0.014, 0.055))],
+        ),
+    ),
+    CategorySpec(
+        'sponge',
+        ('sponge', 'kitchen sponge'),
+        '',
+        _instances(
+            'sponge',
+            ('yellow', 'green', 'blue', 'pink', 'orange'),
+            [_box(0.09, 0.06, 0.03), _box(0.1, 0.066, 0.024)],
+            LYING,
+        ),
+    ),
+    CategorySpec(
+        'glue_stick',
+        ('glue stick',),
+        '',
+        _instances(
+            'glue_stick',
+            ('purple', 'white', 'red', 'blue', 'yellow'),
+            [(_cyl(0.012, 0.07), _cyl(0.013, 0.025, 0.07)), (_cyl(0.015, 0.085), _cyl(0.016, 0.03, 0.085))],
+            MOSTLY_UPRIGHT,
+        ),
+    ),
+    CategorySpec(
+        'banana',
+        ('banana',),
+        '',
+        _instances('banana', ('yellow', 'green'), [_banana(0.18, 0.036), _banana(0.15, 0.032)]),
+    ),
+)
+
+# Which categories a generated world draws its objects from (``SynthOptions.catalogue``).
+CATALOGUES: dict[str, tuple[CategorySpec, ...]] = {
+    'core': CATEGORIES,
+    'extended': CATEGORIES + EXTENDED_CATEGORIES,
+}
+CORE_CATEGORY_NAMES: frozenset[str] = frozenset(c.name for c in CATEGORIES)
+
+# Every category and instance by name, whichever catalogue drew it.
+CATEGORY_BY_NAME: dict[str, CategorySpec] = {c.name: c for c in CATALOGUES['extended']}
+INSTANCES: dict[str, InstanceSpec] = {i.name: i for c in CATALOGUES['extended'] for i in c.instances}
 
 # Whole categories no training or validation image shows (the novel-classes test). They are the
 # simulated-trial rows reported as unseen (spray bottle, medicine box, snack box), so those rows
@@ -436,9 +524,17 @@ def is_seen(name: str) -> bool:
     return name not in NOVEL_INSTANCES and INSTANCES[name].category not in NOVEL_CLASSES
 
 
-def seen_instances() -> list[str]:
+def catalogue_instances(catalogue: str = 'core') -> list[str]:
+    """Instance names of ``catalogue``'s categories (see :data:`CATALOGUES`)."""
+    if catalogue not in CATALOGUES:
+        msg = f'unknown catalogue {catalogue!r}; expected one of {tuple(CATALOGUES)}'
+        raise ValueError(msg)
+    return [i.name for c in CATALOGUES[catalogue] for i in c.instances]
+
+
+def seen_instances(catalogue: str = 'core') -> list[str]:
     """Instance names that training and validation scenes of every split version may contain."""
-    return [name for name in INSTANCES if is_seen(name)]
+    return [name for name in catalogue_instances(catalogue) if is_seen(name)]
 
 
 def novel_class_instances() -> list[str]:
@@ -451,13 +547,14 @@ def novel_class_instances() -> list[str]:
 SCENE_POOLS = ('seen', 'novel-instances', 'novel-classes')
 
 
-def scene_pools(pool: str) -> tuple[list[str], list[str]]:
+def scene_pools(pool: str, catalogue: str = 'core') -> tuple[list[str], list[str]]:
     """(instances a scene of ``pool`` may show, instances its primary object is drawn from).
 
     A novel scene's primary object is held out and its neighbours are seen objects or held out
-    ones of the same kind, so that each test asks about one kind of novelty.
+    ones of the same kind, so that each test asks about one kind of novelty. ``catalogue`` adds
+    seen categories only: the held-out lists are the same in every catalogue.
     """
-    seen = seen_instances()
+    seen = seen_instances(catalogue)
     if pool == 'seen':
         return seen, seen
     if pool == 'novel-instances':

@@ -13,7 +13,12 @@ import pybullet as p
 from geolang_core.data.synth.bodies import create_body
 from geolang_core.data.synth.colours import COLOURS, FLOOR_COLOUR, TABLE_COLOURS
 from geolang_core.data.synth.geometry import instance_extent, instance_points, instance_size
-from geolang_core.data.synth.objects import CATEGORY_BY_NAME, INSTANCES, InstanceSpec
+from geolang_core.data.synth.objects import (
+    CATEGORY_BY_NAME,
+    INSTANCES,
+    InstanceSpec,
+    catalogue_instances,
+)
 from geolang_core.data.synth.physics import PHYSICS
 from geolang_core.transforms import matrix_to_quaternion, quaternion_to_matrix, rotation_about_z
 
@@ -212,7 +217,7 @@ def build_scene(
     if unknown:
         msg = f'unknown categories {unknown}; known: {sorted(CATEGORY_BY_NAME)}'
         raise ValueError(msg)
-    pool = list(instances) if instances is not None else list(INSTANCE_COLOURS)
+    pool = list(instances) if instances is not None else catalogue_instances('core')
     unknown = [i for i in pool if i not in INSTANCE_COLOURS]
     if unknown:
         msg = f'unknown instances {unknown}'

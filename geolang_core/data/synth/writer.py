@@ -29,11 +29,12 @@ from tqdm import tqdm
 from geolang_core.data.class_dict import CLASS_DICT_FILE
 from geolang_core.data.synth.generate import SceneRecord, SynthOptions, generate_scene
 from geolang_core.data.synth.objects import (
-    CATEGORIES,
+    CATALOGUES,
     INSTANCES,
     NOVEL_CLASSES,
     NOVEL_INSTANCES,
     SCENE_POOLS,
+    catalogue_instances,
     is_seen,
 )
 
@@ -87,23 +88,26 @@ def _work(job: tuple[int, str]) -> SceneRecord:
     return generate_scene(w['client'], w['out'], w['seed'], index, pool, w['options'], w['digits'])
 
 
-def class_dict_source() -> str:
+def class_dict_source(catalogue: str = 'core') -> str:
     """The dataset's ``OCID_sub_class_dict.py``, in the layout the OCID-VLG loader and CROG import.
 
     ``cnames``: class name -> id as a string, background '0'; ``subnames``: instance name -> int
     id, background 0; ``instance_to_class`` (and CROG's name for it, ``sub_to_class``): instance id
-    -> class id; and the seen and unseen instances and classes of the novel splits.
+    -> class id; and the seen and unseen instances and classes of the novel splits. The extended
+    catalogue appends to the core one, so the core ids are the same in both.
     """
-    cnames = {'background': '0', **{c.name: str(k + 1) for k, c in enumerate(CATEGORIES)}}
-    subnames = {'background': 0, **{name: k + 1 for k, name in enumerate(INSTANCES)}}
-    instance_to_class = {0: 0, **{subnames[n]: int(cnames[s.category]) for n, s in INSTANCES.items()}}
+    categories = CATALOGUES[catalogue]
+    instances = {i.name: i for c in categories for i in c.instances}
+    cnames = {'background': '0', **{c.name: str(k + 1) for k, c in enumerate(categories)}}
+    subnames = {'background': 0, **{name: k + 1 for k, name in enumerate(instances)}}
+    instance_to_class = {0: 0, **{subnames[n]: int(cnames[s.category]) for n, s in instances.items()}}
     lists = {
-        'seen_instances': [n for n in INSTANCES if is_seen(n)],
-        'unseen_instances': [n for n in INSTANCES if not is_seen(n)],
-        'seen_classes': [c.name for c in CATEGORIES if c.name not in NOVEL_CLASSES],
-        'unseen_classes': [c.name for c in CATEGORIES if c.name in NOVEL_CLASSES],
+        'seen_instances': [n for n in instances if is_seen(n)],
+        'unseen_instances': [n for n in instances if not is_seen(n)],
+        'seen_classes': [c.name for c in categories if c.name not in NOVEL_CLASSES],
+        'unseen_classes': [c.name for c in categories if c.name in NOVEL_CLASSES],
         # the held-out instances of seen classes (novel-instances test targets)
-        'novel_instances': [n for n in INSTANCES if n in NOVEL_INSTANCES],
+        'novel_instances': [n for n in instances if n in NOVEL_INSTANCES],
     }
     blocks = [
         '"""Classes and instances of the geolang synthetic set (OCID-VLG layout)."""',
@@ -209,12 +213,13 @@ def write_dataset(
                 'scenes': scenes,
                 'frames_per_scene': options.frames_per_scene,
                 'items': len(data),
-                'unseen_instances': sorted(n for n in INSTANCES if not is_seen(n)),
+                'unseen_instances': sorted(n for n in catalogue_instances() if not is_seen(n)),
+                'catalogue': options.catalogue,
                 'unseen_classes': sorted(NOVEL_CLASSES),
                 'class_dict': CLASS_DICT_FILE,
             }
             text = json.dumps({'info': info, 'data': data}, separators=(',', ':'))
             (folder / f'{name}_expressions.json').write_text(text + '\n')
-    (out / CLASS_DICT_FILE).write_text(class_dict_source())
+    (out / CLASS_DICT_FILE).write_text(class_dict_source(options.catalogue))
     counts = {v: {s: len(d) for s, d in splits.items()} for v, splits in refer.items()}
     return DatasetSummary(scenes, sum(r.frames for r in records), counts, seconds)
