@@ -143,8 +143,10 @@ def capture_scene(
     queries: int = 4,
 ) -> Capture:
     """Build a scene, view it from a reachable eye-in-hand pose and collect the ground truth."""
-    # demo and CI recordings, not training data: every catalogue instance may appear
-    scene = synth.build_scene(client, rng, setting, instances=list(synth.INSTANCES), ensure_distractor=True)
+    # demo and CI recordings, not training data: every instance of the core catalogue may appear,
+    # held-out ones included
+    pool = synth.catalogue_instances('core')
+    scene = synth.build_scene(client, rng, setting, instances=pool, ensure_distractor=True)
     joints, T_world_cam = reachable_camera_pose(rng, scene.centre, height_range, max_tilt_deg)
     rgb, depth_m, instance_map = synth.render_view(client, scene, T_world_cam, intrinsics, synth.Lighting())
     T_base_world = invert_transform(scenario.base_in_world())
