@@ -97,10 +97,10 @@ def class_dict_source(catalogue: str = 'core') -> str:
     catalogue appends to the core one, so the core ids are the same in both.
     """
     categories = CATALOGUES[catalogue]
-    instances = {i.name: i for c in categories for i in c.instances}
+    instances = catalogue_instances(catalogue)
     cnames = {'background': '0', **{c.name: str(k + 1) for k, c in enumerate(categories)}}
     subnames = {'background': 0, **{name: k + 1 for k, name in enumerate(instances)}}
-    instance_to_class = {0: 0, **{subnames[n]: int(cnames[s.category]) for n, s in instances.items()}}
+    instance_to_class = {0: 0, **{subnames[n]: int(cnames[INSTANCES[n].category]) for n in instances}}
     lists = {
         'seen_instances': [n for n in instances if is_seen(n)],
         'unseen_instances': [n for n in instances if not is_seen(n)],
