@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from geolang_core.data.synth.objects import CATALOGUES
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--out', type=Path, required=True, help='dataset root to write')
@@ -26,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         '--catalogue',
-        choices=('core', 'extended'),
+        choices=tuple(CATALOGUES),
         default='core',
         help="'core' (default): the categories of the evaluation sets and simulated trials; "
         "'extended': adds six seen everyday kinds (tissue box, juice box, jar, sponge, glue stick, "

@@ -492,7 +492,6 @@ CATALOGUES: dict[str, tuple[CategorySpec, ...]] = {
     'core': CATEGORIES,
     'extended': CATEGORIES + EXTENDED_CATEGORIES,
 }
-CORE_CATEGORY_NAMES: frozenset[str] = frozenset(c.name for c in CATEGORIES)
 
 # Every category and instance by name, whichever catalogue drew it.
 CATEGORY_BY_NAME: dict[str, CategorySpec] = {c.name: c for c in CATALOGUES['extended']}
