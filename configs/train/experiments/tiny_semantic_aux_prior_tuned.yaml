@@ -1,0 +1,35 @@
+# Issue 23's second appearance question on the shipped recipe alone: tiny_semantic_aux.yaml with the
+# last 7 of the ImageNet MobileNetV2's 17 blocks fine-tuned (backbone.appearance_train_blocks: 7, at
+# prior_lr_mult 0.1 of the lr), everything else equal, the same data and the same 100-minute budget,
+# so that its validation curve is comparable step for step with the shipped recipe's. Those 7 blocks
+# (the last three of stride 16 and all of stride 32) cost no measurable time per step here; the
+# stride-8 features stay ImageNet's.
+#
+#   geolang train --config configs/train/experiments/tiny_semantic_aux_prior_tuned.yaml --data data/synth_train2k \
+#       --out runs/semantic-aux-prior-tuned
+#
+# What it measured: docs/experiments.md.
+loss: {fg_weight: 4.0, dice_weight: 1.0, quality_weight: 10.0, grasp_fg_weight: 20.0, semantic_weight: 0.5}
+version: multiple
+preset: geolang-tiny
+epochs: 1000          # the time budget ends the run first
+batch_size: 8         # validation batches
+images_per_batch: 3
+max_per_image: 4
+bf16: auto            # bfloat16 autocast where the CPU has AMX or AVX512-BF16, else fp32
+lr: 3.0e-4
+backbone_lr_mult: 1.0
+text_lr_mult: 0.1
+prior_lr_mult: 0.1
+milestones: [0.45, 0.75]
+gamma: 0.3
+seed: 0
+model_overrides: {backbone.appearance_prior: mobilenet_v2, backbone.appearance_train_blocks: 7, text.train_layers: 2, head.semantic_aux: true}
+augment: true
+val_every: 1000
+val_limit: 300
+workers: 0            # load in this process: on 2 cores a loader worker stalls torch's threads
+threads: 2
+time_budget_min: 100
+log_every: 20
+device: cpu
