@@ -21,10 +21,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--workers', type=int, default=1, help='worker processes (default 1)')
     parser.add_argument(
         '--look',
-        choices=('plain', 'realistic'),
+        choices=('plain', 'realistic', 'mixed'),
         default='plain',
         help="'plain' (default): flat colours on a plain table, the shipped checkpoint's training look; "
-        "'realistic': textures, backdrop, distractors, lights, sensor and stereo-depth effects",
+        "'realistic': textures, backdrop, distractors, lights, sensor and stereo-depth effects; "
+        "'mixed': each scene plain or realistic, half and half",
     )
     parser.add_argument(
         '--catalogue',

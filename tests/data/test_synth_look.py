@@ -3,6 +3,7 @@ targeted, and the plain look left as it was."""
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import json
 from pathlib import Path
@@ -17,7 +18,7 @@ from geolang_core.data.synth import CATEGORY_BY_NAME, INSTANCES, SynthOptions
 from geolang_core.data.synth.distractors import KINDS
 from geolang_core.data.synth.generate import generate_scene
 from geolang_core.data.synth.lighting import LightRig, apply_lights, kelvin_to_rgb
-from geolang_core.data.synth.look import LOOKS, REALISTIC, sample_view
+from geolang_core.data.synth.look import LOOKS, MIXED_REALISTIC_SHARE, REALISTIC, sample_view, scene_look
 from geolang_core.data.synth.scene import Scene
 from geolang_core.data.synth.sensor import SensorEffects, apply_sensor
 from geolang_core.data.synth.stereo_depth import D405_STEREO, D435_STEREO, stereo_depth_mm
@@ -170,7 +171,7 @@ def test_views_cover_near_and_far_and_steep_tilts() -> None:
 
 def test_distractor_kinds_are_no_catalogue_category() -> None:
     assert not set(KINDS) & set(CATEGORY_BY_NAME)
-    assert LOOKS == ('plain', 'realistic') and SynthOptions().look == 'plain'
+    assert LOOKS == ('plain', 'realistic', 'mixed') and SynthOptions().look == 'plain'
     with pytest.raises(ValueError, match='look must be one of'):
         SynthOptions(look='glossy')
 
@@ -210,8 +211,31 @@ def test_plain_look_is_untouched_by_the_realistic_one(client, tmp_path) -> None:
     assert 'look' not in meta and 'distractors' not in meta  # the plain sidecar as it always was
 
 
+def test_mixed_look_draws_each_scene_plain_or_realistic() -> None:
+    looks = [scene_look('mixed', 1000, index) for index in range(400)]
+    assert set(looks) == {'plain', 'realistic'}
+    assert abs(looks.count('realistic') / len(looks) - MIXED_REALISTIC_SHARE) < 0.1
+    assert looks == [scene_look('mixed', 1000, index) for index in range(400)]
+    assert looks != [scene_look('mixed', 1001, index) for index in range(400)]
+    assert {scene_look(look, 3, 0) for look in ('plain', 'realistic')} == {'plain', 'realistic'}
+    with pytest.raises(ValueError, match='look must be one of'):
+        scene_look('photo', 3, 0)
+
+
+def test_mixed_scenes_are_those_of_the_plain_and_realistic_sets(client, tmp_path) -> None:
+    one = {'frames_per_scene': 1, 'shadows': False, 'grasp_cache': LABEL_CACHE}
+    indices = {scene_look('mixed', 5, i): i for i in range(8)}
+    assert set(indices) == {'plain', 'realistic'}
+    for look, index in indices.items():
+        mixed, alone = tmp_path / f'mixed{index}', tmp_path / f'{look}{index}'
+        generate_scene(client, mixed, 5, index, 'seen', SynthOptions(look='mixed', **one))
+        generate_scene(client, alone, 5, index, 'seen', SynthOptions(look=look, **one))
+        assert _tree_digest(mixed) == _tree_digest(alone)
+
+
 def test_synth_cli_takes_the_look(tmp_path, capsys) -> None:
     from geolang_core.cli import main
+    from geolang_core.commands.synth import add_arguments
 
     out = tmp_path / 'set'
     args = ['synth', '--out', str(out), '--scenes', '1', '--frames-per-scene', '1', '--no-shadows']
@@ -219,6 +243,9 @@ def test_synth_cli_takes_the_look(tmp_path, capsys) -> None:
     assert main([*args, '--quiet', '--look', 'realistic']) == 0
     meta = json.loads(next(out.rglob('meta/*.json')).read_text())
     assert meta['look'] == 'realistic' and 'distractors' in meta
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    assert next(a for a in parser._actions if a.dest == 'look').choices == LOOKS
     with pytest.raises(SystemExit) as err:
         main([*args, '--overwrite', '--look', 'photo'])
     assert err.value.code == 2 and 'invalid choice' in capsys.readouterr().err

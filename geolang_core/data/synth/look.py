@@ -1,5 +1,6 @@
 """The generator's looks: ``plain`` (flat colours on a plain table, the shipped checkpoint's
-training look) and ``realistic`` (domain randomisation towards real RealSense frames).
+training look), ``realistic`` (domain randomisation towards real RealSense frames) and ``mixed``
+(each scene one or the other, drawn per scene; ``scene_look``).
 
 The realistic look draws everything it adds from its own random stream (``look_rng``), so a scene's
 objects, layout and expressions are drawn as in the plain look, and the plain look's stream is never
@@ -26,8 +27,12 @@ from geolang_core.data.synth.sensor import SensorEffects, apply_sensor
 from geolang_core.data.synth.stereo_depth import D405_STEREO, D435_STEREO, stereo_depth_mm
 from geolang_core.data.synth.textures import TextureLoader, packaging_texture
 
-LOOKS = ('plain', 'realistic')
+LOOKS = ('plain', 'realistic', 'mixed')
 LOOK_STREAM = 9_000_011  # the realistic look's own random stream, apart from the scene's
+MIX_STREAM = 9_000_013  # the mixed look's per-scene choice, apart from both streams above
+# Half of a mixed set's scenes are realistic: the plain half keeps what the shipped recipe learns from
+# the plain look (simtrial renders it), the realistic half shows what real frames add.
+MIXED_REALISTIC_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -51,6 +56,21 @@ REALISTIC = RealisticLook()
 
 def look_rng(seed: int, index: int) -> np.random.Generator:
     return np.random.default_rng([seed, index, LOOK_STREAM])
+
+
+def scene_look(look: str, seed: int, index: int) -> str:
+    """'plain' or 'realistic': the look of scene ``index`` in a set of ``look`` seeded ``seed``.
+
+    A mixed set's realistic scenes are those of the realistic set of the same seed, and its plain
+    scenes those of the plain set: the choice draws from its own stream.
+    """
+    if look not in LOOKS:
+        msg = f'look must be one of {LOOKS}, got {look!r}'
+        raise ValueError(msg)
+    if look != 'mixed':
+        return look
+    share = np.random.default_rng([seed, index, MIX_STREAM]).uniform()
+    return 'realistic' if share < MIXED_REALISTIC_SHARE else 'plain'
 
 
 def scene_spec(spec: SceneSpec, rng: np.random.Generator, look: RealisticLook = REALISTIC) -> SceneSpec:
