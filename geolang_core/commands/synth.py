@@ -25,7 +25,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default='plain',
         help="'plain' (default): flat colours on a plain table, the shipped checkpoint's training look; "
         "'realistic': textures, backdrop, distractors, lights, sensor and stereo-depth effects; "
-        "'mixed': each scene plain or realistic, half and half",
+        "'mixed': each scene plain or realistic (see --realistic-share)",
+    )
+    parser.add_argument(
+        '--realistic-share',
+        type=float,
+        default=None,
+        help='with --look mixed, the share of realistic scenes (default 0.5, look.MIXED_REALISTIC_SHARE)',
     )
     parser.add_argument(
         '--catalogue',
@@ -70,16 +76,25 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
-    options = SynthOptions(
-        frames_per_scene=args.frames_per_scene,
-        expressions_per_frame=args.expressions_per_frame,
-        isolated_fraction=args.isolated_fraction,
-        shadows=not args.no_shadows,
-        look=args.look,
-        catalogue=args.catalogue,
-        grasp_labels=args.grasp_labels,
-        grasp_cache=args.grasp_cache,
-    )
+    share = {} if args.realistic_share is None else {'realistic_share': args.realistic_share}
+    if share and args.look != 'mixed':
+        print('geolang synth: --realistic-share needs --look mixed', file=sys.stderr)
+        return 2
+    try:
+        options = SynthOptions(
+            frames_per_scene=args.frames_per_scene,
+            expressions_per_frame=args.expressions_per_frame,
+            isolated_fraction=args.isolated_fraction,
+            shadows=not args.no_shadows,
+            look=args.look,
+            catalogue=args.catalogue,
+            grasp_labels=args.grasp_labels,
+            grasp_cache=args.grasp_cache,
+            **share,
+        )
+    except ValueError as err:
+        print(f'geolang synth: {err}', file=sys.stderr)
+        return 2
     try:
         summary = write_dataset(
             args.out, args.scenes, args.seed, options, args.workers, not args.quiet, args.overwrite

@@ -249,3 +249,30 @@ def test_synth_cli_takes_the_look(tmp_path, capsys) -> None:
     with pytest.raises(SystemExit) as err:
         main([*args, '--overwrite', '--look', 'photo'])
     assert err.value.code == 2 and 'invalid choice' in capsys.readouterr().err
+
+
+def test_a_smaller_realistic_share_keeps_a_subset_of_the_realistic_scenes() -> None:
+    half = [scene_look('mixed', 1000, index) for index in range(400)]
+    quarter = [scene_look('mixed', 1000, index, 0.25) for index in range(400)]
+    assert abs(quarter.count('realistic') / len(quarter) - 0.25) < 0.08
+    assert all(h == 'realistic' for h, q in zip(half, quarter, strict=True) if q == 'realistic')
+    assert {scene_look('mixed', 1000, index, 0.0) for index in range(50)} == {'plain'}
+    assert {scene_look('mixed', 1000, index, 1.0) for index in range(50)} == {'realistic'}
+    with pytest.raises(ValueError, match='realistic share must be in'):
+        SynthOptions(look='mixed', realistic_share=1.5)
+
+
+def test_synth_cli_takes_the_realistic_share(tmp_path, capsys) -> None:
+    from geolang_core.cli import main
+    from geolang_core.commands.synth import add_arguments
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    share = next(a for a in parser._actions if a.dest == 'realistic_share')
+    assert f'default {MIXED_REALISTIC_SHARE}' in share.help
+    args = ['synth', '--out', str(tmp_path / 'set'), '--scenes', '1', '--quiet']
+    assert main([*args, '--realistic-share', '0.25']) == 2
+    assert '--realistic-share needs --look mixed' in capsys.readouterr().err
+    assert main([*args, '--look', 'mixed', '--realistic-share', '2']) == 2
+    assert 'realistic share must be in [0, 1]' in capsys.readouterr().err
+    assert not (tmp_path / 'set').exists()

@@ -15,7 +15,16 @@ from geolang_core.data.synth.camera import sample_camera_pose
 from geolang_core.data.synth.depth_noise import DepthNoise, d405_depth_mm
 from geolang_core.data.synth.expressions import Gaps, make_expressions, object_views
 from geolang_core.data.synth.grasps import WorldGrasp, image_grasps, label_cache, scene_grasps
-from geolang_core.data.synth.look import LOOKS, dress_scene, look_rng, render_frame, scene_look, scene_spec
+from geolang_core.data.synth.look import (
+    LOOKS,
+    MIXED_REALISTIC_SHARE,
+    check_share,
+    dress_scene,
+    look_rng,
+    render_frame,
+    scene_look,
+    scene_spec,
+)
 from geolang_core.data.synth.objects import CATALOGUES, NOVEL_CLASSES, NOVEL_INSTANCES, scene_pools
 from geolang_core.data.synth.render import Lighting, render_view
 from geolang_core.data.synth.scene import Scene, SceneSpec, build_scene
@@ -36,6 +45,7 @@ class SynthOptions:
     # 'plain': the look the shipped checkpoint was trained on; 'realistic': domain randomisation
     # towards real frames; 'mixed': one of the two per scene (geolang_core.data.synth.look)
     look: str = 'plain'
+    realistic_share: float = MIXED_REALISTIC_SHARE  # the mixed look's share of realistic scenes
     # 'core': the categories every evaluation set and simulated trial draws from; 'extended' adds
     # seen everyday kinds (objects.EXTENDED_CATEGORIES), for training sets only
     catalogue: str = 'core'
@@ -48,6 +58,7 @@ class SynthOptions:
         if self.look not in LOOKS:
             msg = f'look must be one of {LOOKS}, got {self.look!r}'
             raise ValueError(msg)
+        check_share(self.realistic_share)
         if self.catalogue not in CATALOGUES:
             msg = f'catalogue must be one of {tuple(CATALOGUES)}, got {self.catalogue!r}'
             raise ValueError(msg)
@@ -154,7 +165,11 @@ def generate_scene(
     """Generate scene ``index`` of the dataset seeded ``seed`` and write its frames under ``out``."""
     rng = np.random.default_rng([seed, index])
     setting = 'isolated' if rng.uniform() < options.isolated_fraction else 'cluttered'
-    dress_rng = look_rng(seed, index) if scene_look(options.look, seed, index) == 'realistic' else None
+    dress_rng = (
+        look_rng(seed, index)
+        if scene_look(options.look, seed, index, options.realistic_share) == 'realistic'
+        else None
+    )
     spec = options.spec if dress_rng is None else scene_spec(options.spec, dress_rng)
     instances, primaries = scene_pools(pool, options.catalogue)
     scene = build_scene(client, rng, setting, instances=instances, primary_instances=primaries, spec=spec)

@@ -30,8 +30,8 @@ from geolang_core.data.synth.textures import TextureLoader, packaging_texture
 LOOKS = ('plain', 'realistic', 'mixed')
 LOOK_STREAM = 9_000_011  # the realistic look's own random stream, apart from the scene's
 MIX_STREAM = 9_000_013  # the mixed look's per-scene choice, apart from both streams above
-# Half of a mixed set's scenes are realistic: the plain half keeps what the shipped recipe learns from
-# the plain look (simtrial renders it), the realistic half shows what real frames add.
+# Half of a mixed set's scenes are realistic by default: the plain half keeps what the shipped recipe
+# learns from the plain look (simtrial renders it), the realistic half shows what real frames add.
 MIXED_REALISTIC_SHARE = 0.5
 
 
@@ -58,19 +58,27 @@ def look_rng(seed: int, index: int) -> np.random.Generator:
     return np.random.default_rng([seed, index, LOOK_STREAM])
 
 
-def scene_look(look: str, seed: int, index: int) -> str:
+def scene_look(look: str, seed: int, index: int, realistic_share: float = MIXED_REALISTIC_SHARE) -> str:
     """'plain' or 'realistic': the look of scene ``index`` in a set of ``look`` seeded ``seed``.
 
     A mixed set's realistic scenes are those of the realistic set of the same seed, and its plain
-    scenes those of the plain set: the choice draws from its own stream.
+    scenes those of the plain set: the choice draws from its own stream. One uniform draw per scene
+    decides, so a smaller ``realistic_share`` makes realistic a subset of a larger share's scenes.
     """
     if look not in LOOKS:
         msg = f'look must be one of {LOOKS}, got {look!r}'
         raise ValueError(msg)
+    check_share(realistic_share)
     if look != 'mixed':
         return look
-    share = np.random.default_rng([seed, index, MIX_STREAM]).uniform()
-    return 'realistic' if share < MIXED_REALISTIC_SHARE else 'plain'
+    draw = np.random.default_rng([seed, index, MIX_STREAM]).uniform()
+    return 'realistic' if draw < realistic_share else 'plain'
+
+
+def check_share(realistic_share: float) -> None:
+    if not 0.0 <= realistic_share <= 1.0:
+        msg = f'realistic share must be in [0, 1], got {realistic_share}'
+        raise ValueError(msg)
 
 
 def scene_spec(spec: SceneSpec, rng: np.random.Generator, look: RealisticLook = REALISTIC) -> SceneSpec:
