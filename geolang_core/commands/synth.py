@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from geolang_core.data.synth.objects import CATALOGUES
+from geolang_core.data.synth.physics import LABEL_TESTS, LABEL_TRIALS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -50,6 +51,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         'geometric annotator, only to compare against',
     )
     parser.add_argument(
+        '--label-test',
+        choices=LABEL_TESTS,
+        default=LABEL_TRIALS.test,
+        help="which trial makes a physics label: 'hold', a short close-lift-hold that the object may "
+        "not turn in (default); 'pick', simtrial's own execution and success test",
+    )
+    parser.add_argument(
         '--grasp-cache',
         type=Path,
         default=Path('grasp_labels'),
@@ -89,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
             look=args.look,
             catalogue=args.catalogue,
             grasp_labels=args.grasp_labels,
+            label_test=args.label_test,
             grasp_cache=args.grasp_cache,
             **share,
         )

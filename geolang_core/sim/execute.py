@@ -43,22 +43,9 @@ def execute_grasp(
     bodies = [target, *others]
     start_z = {b: _height(client, b) for b in bodies}
     p.setPhysicsEngineParameter(numSolverIterations=params.solver_iterations, physicsClientId=client)
-    a = T_world_tcp[:3, 2]
-    # Pre-grasp: back along the approach until the fingertips clear every object.
-    back = params.approach_distance
-    if a[2] < -1e-6:
-        back = max(back, (clutter_top + 0.01 - T_world_tcp[2, 3]) / -a[2])
-    T_pre = T_world_tcp.copy()
-    T_pre[:3, 3] -= back * a
-    opening = min(width, gripper.max_opening)
-    hand = ParallelJawGripper(client, T_pre, opening, gripper, params)
-    _move(client, hand, T_pre, T_world_tcp, params)
-    hand.squeeze()
-    _step(client, params.close_steps + params.squeeze_steps)
-    T_lift = T_world_tcp.copy()
-    T_lift[2, 3] += params.lift_height
-    _move(client, hand, T_world_tcp, T_lift, params)
-    _step(client, params.hold_steps)
+    T_pre = pre_grasp_pose(T_world_tcp, clutter_top, params)
+    hand = ParallelJawGripper(client, T_pre, min(width, gripper.max_opening), gripper, params)
+    pick_up(client, [hand], [T_pre], [T_world_tcp], params)
 
     rise = _height(client, target) - start_z[target]
     held = all(hand.touches(target))
@@ -75,16 +62,57 @@ def execute_grasp(
     return GraspOutcome(success, reason, rise, held, lifted_others, hand.opening()), hand
 
 
-def _move(
-    client: int, hand: ParallelJawGripper, T_from: np.ndarray, T_to: np.ndarray, params: TrialParams
+def pre_grasp_pose(T_world_tcp: np.ndarray, clutter_top: float, params: TrialParams = TRIAL) -> np.ndarray:
+    """Where the hand appears: back along the approach by ``params.approach_distance``, or further,
+    until the fingertips are 1 cm above ``clutter_top`` (world z)."""
+    a = T_world_tcp[:3, 2]
+    back = params.approach_distance
+    if a[2] < -1e-6:
+        back = max(back, (clutter_top + 0.01 - T_world_tcp[2, 3]) / -a[2])
+    T_pre = T_world_tcp.copy()
+    T_pre[:3, 3] -= back * a
+    return T_pre
+
+
+def pick_up(
+    client: int,
+    hands: list[ParallelJawGripper],
+    T_pre: list[np.ndarray],
+    T_grasp: list[np.ndarray],
+    params: TrialParams = TRIAL,
 ) -> None:
-    # Straight line at arm_speed (orientation fixed along a move), then a few steps to settle.
-    distance = float(np.linalg.norm(T_to[:3, 3] - T_from[:3, 3]))
-    steps = max(1, math.ceil(distance / (params.arm_speed * _time_step(client))))
-    for k in range(1, steps + 1):
-        T = T_to.copy()
-        T[:3, 3] = T_from[:3, 3] + (T_to[:3, 3] - T_from[:3, 3]) * (k / steps)
-        hand.set_target(T)
+    """Every hand at once (one world, stepped together): come in from its pre-grasp pose to its
+    grasp pose, squeeze, lift ``params.lift_height`` straight up and hold."""
+    _move(client, hands, T_pre, T_grasp, params)
+    for hand in hands:
+        hand.squeeze()
+    _step(client, params.close_steps + params.squeeze_steps)
+    T_lift = [T.copy() for T in T_grasp]
+    for T in T_lift:
+        T[2, 3] += params.lift_height
+    _move(client, hands, T_grasp, T_lift, params)
+    _step(client, params.hold_steps)
+
+
+def _move(
+    client: int,
+    hands: list[ParallelJawGripper],
+    T_from: list[np.ndarray],
+    T_to: list[np.ndarray],
+    params: TrialParams,
+) -> None:
+    # Straight lines at arm_speed (orientation fixed along a move; a hand with less far to go waits
+    # at its end), then a few steps to settle.
+    dt = _time_step(client)
+    steps = [
+        max(1, math.ceil(float(np.linalg.norm(b[:3, 3] - a[:3, 3])) / (params.arm_speed * dt)))
+        for a, b in zip(T_from, T_to, strict=True)
+    ]
+    for k in range(1, max(steps) + 1):
+        for hand, a, b, n in zip(hands, T_from, T_to, steps, strict=True):
+            T = b.copy()
+            T[:3, 3] = a[:3, 3] + (b[:3, 3] - a[:3, 3]) * min(1.0, k / n)
+            hand.set_target(T)
         p.stepSimulation(physicsClientId=client)
     _step(client, 24)
 

@@ -7,6 +7,7 @@ import json
 import math
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pybullet as p
@@ -15,13 +16,15 @@ import pytest
 from geolang_core.camera import D405_640x480
 from geolang_core.data.synth import objects
 from geolang_core.data.synth.camera import look_at
+from geolang_core.data.synth.generate import SynthOptions
 from geolang_core.data.synth.grasp_cache import GraspCache, match_yaw
 from geolang_core.data.synth.grasp_trials import label_rest_pose
-from geolang_core.data.synth.grasps import image_grasps, object_grasps
+from geolang_core.data.synth.grasps import image_grasps, label_cache, object_grasps
 from geolang_core.data.synth.objects import InstanceSpec, Part
-from geolang_core.data.synth.physics import GRIPPER
+from geolang_core.data.synth.physics import GRIPPER, LABEL_TRIALS
 from geolang_core.data.synth.render import render_view
 from geolang_core.data.synth.scene import build_scene
+from geolang_core.sim.params import TRIAL
 from geolang_core.transforms import quaternion_to_matrix, rotation_about_z
 
 # The inference side, as module-name prefixes: the labels must not depend on any of it.
@@ -118,6 +121,33 @@ def test_cache_on_disk_gives_the_same_labels_without_trials(
         assert second.entry('medicine_box_1', 'flat') == entry
     finally:
         second.close()
+
+
+def test_pick_test_keeps_slanted_closings_on_a_stick(client: int) -> None:
+    # toothbrush_2 lying flat (16 x 1.4 cm): closed at a slant, the fingers turn it square and lift
+    # it, which simtrial counts as a pick and the short hold test (it may not turn) rejects.
+    hold = label_rest_pose(client, 'toothbrush_2', 'flat')
+    pick = label_rest_pose(client, 'toothbrush_2', 'flat', trials=replace(LABEL_TRIALS, test='pick'))
+    assert pick.tried == hold.tried > 0  # the same candidates, judged two ways
+    short_yaw = math.atan2(pick.rotation[1, 1], pick.rotation[0, 1])  # the stick's 1.4 cm side is its y
+    slanted = [g for g in pick.grasps if _yaw_off(g.candidate.yaw, short_yaw) >= 25.0]
+    assert len(slanted) >= 10
+    assert len(pick.grasps) > 2 * len(hold.grasps) > 0
+    # what holds without turning is also picked, nearly always
+    held = {g.candidate for g in hold.grasps}
+    assert len(held & {g.candidate for g in pick.grasps}) >= 0.8 * len(held)
+    for g in pick.grasps:  # the lift of simtrial's success test (more than 7 of its 10 cm)
+        assert TRIAL.lift_height - g.slip > TRIAL.lifted_rise
+
+
+def test_label_test_is_checked_and_keys_the_cache() -> None:
+    with pytest.raises(ValueError, match='label test'):
+        replace(LABEL_TRIALS, test='lift')
+    with pytest.raises(ValueError, match='label test'):
+        SynthOptions(label_test='lift')
+    hold, pick = GraspCache(), GraspCache(trials=replace(LABEL_TRIALS, test='pick'))
+    assert hold.key != pick.key  # a set labelled one way never reads the other's entries
+    assert label_cache(None) is not label_cache(None, replace(LABEL_TRIALS, test='pick'))
 
 
 def test_rest_pose_matches_by_shape_not_orientation() -> None:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import cv2
@@ -26,6 +26,7 @@ from geolang_core.data.synth.look import (
     scene_spec,
 )
 from geolang_core.data.synth.objects import CATALOGUES, NOVEL_CLASSES, NOVEL_INSTANCES, scene_pools
+from geolang_core.data.synth.physics import LABEL_TESTS, LABEL_TRIALS
 from geolang_core.data.synth.render import Lighting, render_view
 from geolang_core.data.synth.scene import Scene, SceneSpec, build_scene
 from geolang_core.transforms import matrix_to_quaternion
@@ -50,6 +51,9 @@ class SynthOptions:
     # seen everyday kinds (objects.EXTENDED_CATEGORIES), for training sets only
     catalogue: str = 'core'
     grasp_labels: str = 'physics'  # 'rules': the geometric annotator, only to compare against
+    # Which trial makes a physics label (physics.LabelTrials.test): 'hold', the default every set so
+    # far used; 'pick', simtrial's own execution and success test.
+    label_test: str = LABEL_TRIALS.test
     # The physics labels' cache, relative to the output folder (an absolute path to share one
     # across datasets); None keeps it in memory only.
     grasp_cache: Path | None = Path('grasp_labels')
@@ -59,6 +63,9 @@ class SynthOptions:
             msg = f'look must be one of {LOOKS}, got {self.look!r}'
             raise ValueError(msg)
         check_share(self.realistic_share)
+        if self.label_test not in LABEL_TESTS:
+            msg = f'label test must be one of {LABEL_TESTS}, got {self.label_test!r}'
+            raise ValueError(msg)
         if self.catalogue not in CATALOGUES:
             msg = f'catalogue must be one of {tuple(CATALOGUES)}, got {self.catalogue!r}'
             raise ValueError(msg)
@@ -174,7 +181,8 @@ def generate_scene(
     instances, primaries = scene_pools(pool, options.catalogue)
     scene = build_scene(client, rng, setting, instances=instances, primary_instances=primaries, spec=spec)
     dressing = None if dress_rng is None else dress_scene(client, scene, dress_rng, spec)
-    cache = label_cache(out / options.grasp_cache if options.grasp_cache is not None else None)
+    folder = out / options.grasp_cache if options.grasp_cache is not None else None
+    cache = label_cache(folder, replace(LABEL_TRIALS, test=options.label_test))
     grasps = scene_grasps(client, scene, options.grasp_labels, cache)
     gaps = surface_gaps(client, scene)
     seq_path = seq_path_of(index, digits)

@@ -40,6 +40,7 @@ from geolang_core.data.synth.grasp_trials import (
 )
 from geolang_core.data.synth.objects import INSTANCES
 from geolang_core.data.synth.physics import GRIPPER, LABEL_TRIALS, PHYSICS, Gripper, LabelTrials
+from geolang_core.sim import execute as execute_module
 from geolang_core.sim import gripper as gripper_module
 from geolang_core.sim.params import TRIAL, TrialParams
 from geolang_core.transforms import quaternion_to_matrix, rotation_about_z
@@ -50,7 +51,7 @@ MATCH_TOLERANCE = 0.006
 MATCH_POINTS = 300
 LOCK_WAIT = 300.0  # s a worker waits for an entry another is computing, then computes it itself
 # The code a label depends on: a change to any of these makes a new cache folder.
-SOURCES = (grasp_candidates, grasp_trials, bodies, geometry, objects, physics, gripper_module)
+SOURCES = (grasp_candidates, grasp_trials, bodies, geometry, objects, physics, gripper_module, execute_module)
 
 
 def fingerprint(gripper: Gripper, params: TrialParams, trials: LabelTrials) -> str:

@@ -1,7 +1,9 @@
 """Grasp labels from physics (Jacquard's protocol): an object alone on a table, in one rest pose,
 gets every approachable candidate tried with the simulated parallel-jaw gripper of the grasp
 trials (``geolang_core.sim.gripper``: same fingers, force, friction and solver), which closes,
-lifts and holds; the candidates that hold the object are its grasps.
+lifts and holds; the candidates that hold the object are its grasps. ``LabelTrials.test`` chooses
+the trial: the short close-lift-hold with a twist limit ('hold', the default), or simtrial's own
+execution and success test ('pick').
 
 Trials run in batches: one copy of the object and one gripper per candidate, spaced apart on one
 large table, stepped together. Each batch is a fresh world, so a result depends only on the
@@ -21,6 +23,7 @@ from geolang_core.data.synth.geometry import instance_points
 from geolang_core.data.synth.grasp_candidates import Candidate, grasp_candidates
 from geolang_core.data.synth.objects import INSTANCES
 from geolang_core.data.synth.physics import GRIPPER, LABEL_TRIALS, PHYSICS, Gripper, LabelTrials
+from geolang_core.sim.execute import pick_up, pre_grasp_pose
 from geolang_core.sim.gripper import ParallelJawGripper
 from geolang_core.sim.params import TRIAL, TrialParams
 from geolang_core.transforms import make_transform, matrix_to_quaternion, quaternion_to_matrix
@@ -128,6 +131,8 @@ def run_batch(
     trials: LabelTrials = LABEL_TRIALS,
 ) -> list[TrialGrasp | None]:
     """Try ``candidates`` on copies of the object at its rest pose together; None where one fails."""
+    if trials.test == 'pick':
+        return _pick_batch(client, name, position, quaternion, candidates, gripper, params, trials)
     cols = max(1, math.ceil(math.sqrt(len(candidates))))
     _reset_world(client, params.solver_iterations, trials.spacing * cols / 2 + 0.5)
     pairs = []
@@ -158,6 +163,42 @@ def run_batch(
         held = all(hand.touches(body))
         ok = held and rise >= trials.lifted_fraction * trials.lift_height and twist <= trials.max_twist_deg
         out.append(TrialGrasp(cand, float(trials.lift_height - rise), float(twist)) if ok else None)
+    return out
+
+
+def _pick_batch(
+    client: int,
+    name: str,
+    position: np.ndarray,
+    quaternion: np.ndarray,
+    candidates: list[Candidate],
+    gripper: Gripper,
+    params: TrialParams,
+    trials: LabelTrials,
+) -> list[TrialGrasp | None]:
+    """``run_batch`` with simtrial's execution and success test: each hand comes in from its
+    pre-grasp pose, squeezes, lifts ``params.lift_height`` and holds; a success lifted the object
+    more than ``params.lifted_rise`` with both fingers on it (``sim.execute.execute_grasp``)."""
+    cols = max(1, math.ceil(math.sqrt(len(candidates))))
+    _reset_world(client, params.solver_iterations, trials.spacing * cols / 2 + 0.5)
+    top = float((instance_points(name) @ quaternion_to_matrix(quaternion).T)[:, 2].max() + position[2])
+    bodies, hands, T_pre, T_grasp = [], [], [], []
+    for k, cand in enumerate(candidates):
+        offset = np.array([trials.spacing * (k % cols), trials.spacing * (k // cols), 0.0])
+        bodies.append(create_body(client, name, GREY, tuple((position + offset).tolist()), tuple(quaternion)))
+        T_grasp.append(_tcp(cand, offset))
+        T_pre.append(pre_grasp_pose(T_grasp[-1], top, params))
+        opening = min(cand.opening, gripper.max_opening)
+        hands.append(ParallelJawGripper(client, T_pre[-1], opening, gripper, params))
+    start = [p.getBasePositionAndOrientation(b, physicsClientId=client) for b in bodies]
+    pick_up(client, hands, T_pre, T_grasp, params)
+    out: list[TrialGrasp | None] = []
+    for body, hand, cand, (pos0, quat0) in zip(bodies, hands, candidates, start, strict=True):
+        pos1, quat1 = p.getBasePositionAndOrientation(body, physicsClientId=client)
+        rise = pos1[2] - pos0[2]
+        ok = rise > params.lifted_rise and all(hand.touches(body))
+        twist = twist_deg(quaternion_to_matrix(quat0), quaternion_to_matrix(quat1))
+        out.append(TrialGrasp(cand, float(params.lift_height - rise), float(twist)) if ok else None)
     return out
 
 

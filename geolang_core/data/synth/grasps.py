@@ -22,7 +22,7 @@ from geolang_core.data.synth.camera import world_to_pixels
 from geolang_core.data.synth.grasp_cache import GraspCache
 from geolang_core.data.synth.grasp_candidates import WorldGrasp
 from geolang_core.data.synth.grasp_rules import rule_grasps
-from geolang_core.data.synth.physics import GRIPPER, Gripper
+from geolang_core.data.synth.physics import GRIPPER, LABEL_TRIALS, Gripper, LabelTrials
 from geolang_core.data.synth.scene import Scene, SceneObject
 
 __all__ = [
@@ -45,14 +45,14 @@ GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0  # steps through the trials in an order th
 PHYSICS_MAX_LABELS = 64
 RULES_MAX_LABELS = 24
 
-_CACHES: dict[str, GraspCache] = {}
+_CACHES: dict[tuple[str, LabelTrials], GraspCache] = {}
 
 
-def label_cache(folder: Path | None = None) -> GraspCache:
-    """This process's cache of physics labels (one per folder; ``None``: memory only)."""
-    key = str(Path(folder).resolve()) if folder is not None else ''
+def label_cache(folder: Path | None = None, trials: LabelTrials = LABEL_TRIALS) -> GraspCache:
+    """This process's cache of physics labels (one per folder and trial settings; ``None``: memory only)."""
+    key = (str(Path(folder).resolve()) if folder is not None else '', trials)
     if key not in _CACHES:
-        _CACHES[key] = GraspCache(folder)
+        _CACHES[key] = GraspCache(folder, trials=trials)
     return _CACHES[key]
 
 

@@ -76,6 +76,18 @@ class LabelTrials:
     # grasps that barely turned).
     lifted_fraction: float = 0.8
     max_twist_deg: float = 2.0
+    # Which test makes a candidate a label. 'hold': the short close-lift-hold above, with its twist
+    # limit (the default, which every set so far was labelled with). 'pick': simtrial's own execution
+    # and success test (``geolang_core.sim.execute.pick_up``; no twist limit), so that a label is a
+    # grasp the simulated robot picks with; it keeps the slanted closings on long objects that the
+    # short test turns away (docs/experiments.md, section 31).
+    test: str = 'hold'
+
+    def __post_init__(self) -> None:
+        if self.test not in LABEL_TESTS:
+            msg = f'label test must be one of {LABEL_TESTS}, got {self.test!r}'
+            raise ValueError(msg)
 
 
+LABEL_TESTS = ('hold', 'pick')
 LABEL_TRIALS = LabelTrials()

@@ -215,6 +215,8 @@ def write_dataset(
                 'items': len(data),
                 'unseen_instances': sorted(n for n in catalogue_instances() if not is_seen(n)),
                 'catalogue': options.catalogue,
+                'grasp_labels': options.grasp_labels,
+                'label_test': options.label_test,
                 'unseen_classes': sorted(NOVEL_CLASSES),
                 'class_dict': CLASS_DICT_FILE,
             }
