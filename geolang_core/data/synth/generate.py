@@ -26,7 +26,7 @@ from geolang_core.data.synth.look import (
     scene_spec,
 )
 from geolang_core.data.synth.objects import CATALOGUES, NOVEL_CLASSES, NOVEL_INSTANCES, scene_pools
-from geolang_core.data.synth.physics import LABEL_TESTS, LABEL_TRIALS
+from geolang_core.data.synth.physics import LABEL_TRIALS, LabelTrials
 from geolang_core.data.synth.render import Lighting, render_view
 from geolang_core.data.synth.scene import Scene, SceneSpec, build_scene
 from geolang_core.transforms import matrix_to_quaternion
@@ -58,14 +58,17 @@ class SynthOptions:
     # across datasets); None keeps it in memory only.
     grasp_cache: Path | None = Path('grasp_labels')
 
+    @property
+    def label_trials(self) -> LabelTrials:
+        """The label trials' settings with this set's label test."""
+        return replace(LABEL_TRIALS, test=self.label_test)
+
     def __post_init__(self) -> None:
         if self.look not in LOOKS:
             msg = f'look must be one of {LOOKS}, got {self.look!r}'
             raise ValueError(msg)
         check_share(self.realistic_share)
-        if self.label_test not in LABEL_TESTS:
-            msg = f'label test must be one of {LABEL_TESTS}, got {self.label_test!r}'
-            raise ValueError(msg)
+        _ = self.label_trials  # LabelTrials rejects an unknown label test
         if self.catalogue not in CATALOGUES:
             msg = f'catalogue must be one of {tuple(CATALOGUES)}, got {self.catalogue!r}'
             raise ValueError(msg)
@@ -182,7 +185,7 @@ def generate_scene(
     scene = build_scene(client, rng, setting, instances=instances, primary_instances=primaries, spec=spec)
     dressing = None if dress_rng is None else dress_scene(client, scene, dress_rng, spec)
     folder = out / options.grasp_cache if options.grasp_cache is not None else None
-    cache = label_cache(folder, replace(LABEL_TRIALS, test=options.label_test))
+    cache = label_cache(folder, options.label_trials)
     grasps = scene_grasps(client, scene, options.grasp_labels, cache)
     gaps = surface_gaps(client, scene)
     seq_path = seq_path_of(index, digits)

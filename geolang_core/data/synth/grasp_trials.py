@@ -13,6 +13,7 @@ object, its rest pose and the constants in :mod:`physics`, never on what ran bef
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -120,6 +121,26 @@ def twist_deg(R_start: np.ndarray, R_end: np.ndarray) -> float:
     return abs(math.degrees(math.atan2(d[1, 0] - d[0, 1], d[0, 0] + d[1, 1])))
 
 
+def _copies(
+    client: int,
+    name: str,
+    position: np.ndarray,
+    quaternion: np.ndarray,
+    candidates: list[Candidate],
+    params: TrialParams,
+    trials: LabelTrials,
+) -> Iterator[tuple[Candidate, int, np.ndarray]]:
+    """A fresh world with one copy of the object per candidate, ``trials.spacing`` apart: yields
+    (candidate, body, T_world_tcp at the grasp), one copy at a time, so that the caller adds each
+    candidate's gripper before the next copy (the bodies' order is part of a reproducible result)."""
+    cols = max(1, math.ceil(math.sqrt(len(candidates))))
+    _reset_world(client, params.solver_iterations, trials.spacing * cols / 2 + 0.5)
+    for k, cand in enumerate(candidates):
+        offset = np.array([trials.spacing * (k % cols), trials.spacing * (k // cols), 0.0])
+        body = create_body(client, name, GREY, tuple((position + offset).tolist()), tuple(quaternion))
+        yield cand, body, _tcp(cand, offset)
+
+
 def run_batch(
     client: int,
     name: str,
@@ -133,13 +154,8 @@ def run_batch(
     """Try ``candidates`` on copies of the object at its rest pose together; None where one fails."""
     if trials.test == 'pick':
         return _pick_batch(client, name, position, quaternion, candidates, gripper, params, trials)
-    cols = max(1, math.ceil(math.sqrt(len(candidates))))
-    _reset_world(client, params.solver_iterations, trials.spacing * cols / 2 + 0.5)
     pairs = []
-    for k, cand in enumerate(candidates):
-        offset = np.array([trials.spacing * (k % cols), trials.spacing * (k // cols), 0.0])
-        body = create_body(client, name, GREY, tuple((position + offset).tolist()), tuple(quaternion))
-        T = _tcp(cand, offset)
+    for cand, body, T in _copies(client, name, position, quaternion, candidates, params, trials):
         hand = ParallelJawGripper(client, T, cand.opening, gripper, params)
         pairs.append((body, hand, T))
     start = [p.getBasePositionAndOrientation(b, physicsClientId=client) for b, _, _ in pairs]
@@ -179,15 +195,12 @@ def _pick_batch(
     """``run_batch`` with simtrial's execution and success test: each hand comes in from its
     pre-grasp pose, squeezes, lifts ``params.lift_height`` and holds; a success lifted the object
     more than ``params.lifted_rise`` with both fingers on it (``sim.execute.execute_grasp``)."""
-    cols = max(1, math.ceil(math.sqrt(len(candidates))))
-    _reset_world(client, params.solver_iterations, trials.spacing * cols / 2 + 0.5)
     top = float((instance_points(name) @ quaternion_to_matrix(quaternion).T)[:, 2].max() + position[2])
     bodies, hands, T_pre, T_grasp = [], [], [], []
-    for k, cand in enumerate(candidates):
-        offset = np.array([trials.spacing * (k % cols), trials.spacing * (k // cols), 0.0])
-        bodies.append(create_body(client, name, GREY, tuple((position + offset).tolist()), tuple(quaternion)))
-        T_grasp.append(_tcp(cand, offset))
-        T_pre.append(pre_grasp_pose(T_grasp[-1], top, params))
+    for cand, body, T in _copies(client, name, position, quaternion, candidates, params, trials):
+        bodies.append(body)
+        T_grasp.append(T)
+        T_pre.append(pre_grasp_pose(T, top, params))
         opening = min(cand.opening, gripper.max_opening)
         hands.append(ParallelJawGripper(client, T_pre[-1], opening, gripper, params))
     start = [p.getBasePositionAndOrientation(b, physicsClientId=client) for b in bodies]
