@@ -53,6 +53,7 @@ class GeoLanGLoss(nn.Module):
         dice_weight: float = 0.0,
         grasp_fg_weight: float = 0.0,
         semantic_weight: float = 0.0,
+        distractor_weight: float = 0.0,
     ) -> None:
         super().__init__()
         self.weights = {
@@ -73,6 +74,11 @@ class GeoLanGLoss(nn.Module):
         # Optional cross-entropy of the per-pixel category and colour logits (model head.semantic_aux)
         # against targets['semantic'] (B_images, 2, h, w) long, -1 = ignore (geolang_core.data.semantic).
         self.semantic_weight = semantic_weight
+        # Optional extra mask-BCE weight on the pixels of the *other* objects in the sentence's image
+        # (weight 1 + fg_weight * target + distractor_weight * other object): a wrong-object mask is
+        # what fails cluttered picks, and on a plain table the distractors are a small share of the
+        # background the plain weight averages over. Needs targets['semantic'] (every object's pixels).
+        self.distractor_weight = distractor_weight
 
     def forward(
         self, outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]
@@ -91,10 +97,11 @@ class GeoLanGLoss(nn.Module):
             tgt[task] = resize_target(t.to(outputs[task].dtype), size)
         mask_t = tgt['mask'].clamp(0.0, 1.0)
         grasp_w = 1.0 + self.grasp_fg_weight * tgt['quality'].clamp(0.0, 1.0)
+        mask_w = 1.0 + self.fg_weight * mask_t
+        if self.distractor_weight > 0:
+            mask_w = mask_w + self.distractor_weight * other_objects(targets, mask_t)
         parts = {
-            'mask': F.binary_cross_entropy_with_logits(
-                outputs['mask'], mask_t, weight=1.0 + self.fg_weight * mask_t
-            ),
+            'mask': F.binary_cross_entropy_with_logits(outputs['mask'], mask_t, weight=mask_w),
             'quality': _weighted_smooth_l1(torch.sigmoid(outputs['quality']), tgt['quality'], grasp_w),
             'sin': _weighted_smooth_l1(outputs['sin'], tgt['sin'], grasp_w),
             'cos': _weighted_smooth_l1(outputs['cos'], tgt['cos'], grasp_w),
@@ -108,6 +115,32 @@ class GeoLanGLoss(nn.Module):
             parts['semantic'] = semantic_loss(outputs, targets)
             total = total + self.semantic_weight * parts['semantic']
         return total, parts
+
+
+def other_objects(targets: dict[str, torch.Tensor], mask_t: torch.Tensor) -> torch.Tensor:
+    """(B, 1, h, w) in [0, 1]: pixels of any object in expression b's image that are not its target.
+
+    Objects come from the semantic category labels (> 0), taken per expression through
+    ``targets['image_index']`` (identity when absent) and resized (nearest) to the mask grid.
+    """
+    if 'semantic' not in targets:
+        raise KeyError(
+            "distractor_weight > 0 needs 'semantic' in the targets: load the data with semantic labels"
+        )
+    labels = targets['semantic']
+    if labels.dim() != 4 or labels.shape[1] != 2:
+        raise ValueError(f'targets["semantic"] must be (B, 2, h, w) labels; got {tuple(labels.shape)}')
+    index = targets.get('image_index')
+    if index is None:
+        if labels.shape[0] != mask_t.shape[0]:
+            raise ValueError(
+                f'distractor_weight: {labels.shape[0]} label images for {mask_t.shape[0]} expressions '
+                "and no targets['image_index']"
+            )
+        index = torch.arange(mask_t.shape[0], device=labels.device)
+    objects = (labels[:, :1] > 0).to(mask_t.dtype)[index.to(labels.device)]
+    objects = F.interpolate(objects, size=mask_t.shape[-2:], mode='nearest').to(mask_t.device)
+    return objects * (1.0 - mask_t)
 
 
 SEMANTIC_OUTPUTS = ('semantic_category', 'semantic_colour')  # label channels 0 and 1

@@ -112,6 +112,10 @@ class TrainConfig:
             raise ValueError(f'train: mirror is a probability in [0, 1], got {self.mirror}')
         if self.mirror > 0 and not self.images_per_batch:
             raise ValueError('train: mirror needs image-group batches (images_per_batch >= 1)')
+        if self.distractor_weight > 0 and not self.images_per_batch:
+            raise ValueError(
+                'train: loss.distractor_weight needs image-group batches (images_per_batch >= 1)'
+            )
         if self.semantic_weight > 0:
             if not self.images_per_batch:
                 raise ValueError(
@@ -122,6 +126,11 @@ class TrainConfig:
                     'train: loss.semantic_weight needs the semantic head: add '
                     'model_overrides: {head.semantic_aux: true}'
                 )
+
+    @property
+    def distractor_weight(self) -> float:
+        """Extra mask weight on the other objects' pixels (``loss.distractor_weight``; 0 = off)."""
+        return float((self.loss or {}).get('distractor_weight', 0.0))
 
     @property
     def semantic_weight(self) -> float:

@@ -119,7 +119,7 @@ class Trainer:
             max_items=config.train_limit or None,
             augment=config.augment,
             mirror=config.mirror,
-            semantic=config.semantic_weight > 0,
+            semantic=config.semantic_weight > 0 or config.distractor_weight > 0,
         )
         self.loader_batch = config.batch_size
         if config.images_per_batch:
@@ -300,6 +300,8 @@ class Trainer:
         if 'semantic' in batch:
             targets['semantic'] = batch['semantic'].to(dev)
         image_index = batch.get('image_index')
+        if image_index is not None:
+            targets['image_index'] = image_index.to(dev)
         layout = torch.channels_last if self.channels_last else torch.contiguous_format
         with self._autocast():
             outputs = self.model(

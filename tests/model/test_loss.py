@@ -112,3 +112,26 @@ def test_grasp_foreground_weight_scales_the_error_on_grasp_pixels():
     targets['width'] = torch.ones(1, 1, 2, 2)  # the same weights apply to width, sin and cos
     _, weighted = GeoLanGLoss(grasp_fg_weight=3.0)(out, targets)
     assert math.isclose(weighted['width'].item(), 0.125 * 7 / 4, rel_tol=1e-6)
+
+
+def test_distractor_weight_adds_weight_only_on_other_objects_of_the_same_image():
+    # Two expressions on image 0, one on image 1. Image 0 is all object (category 1); image 1 is all
+    # table (0). Expression 0's target is columns 0-1 and expression 1's columns 2-3, so each has the
+    # other's half as distractors; expression 2's image has no other object.
+    out = {k: torch.zeros(3, 1, 4, 4) for k in TASKS}
+    out['mask'] = torch.full((3, 1, 4, 4), 2.0)  # the same confident "yes" on every pixel
+    targets = {k: torch.zeros(3, 1, 4, 4) for k in TASKS}
+    targets['mask'][0, :, :, :2] = 1.0
+    targets['mask'][1, :, :, 2:] = 1.0
+    targets['mask'][2, :, :, :2] = 1.0
+    semantic = torch.zeros(2, 2, 2, 2, dtype=torch.long)  # S/8 labels, half the mask grid
+    semantic[0] = 1
+    targets['semantic'] = semantic
+    targets['image_index'] = torch.tensor([0, 0, 1])
+    base = GeoLanGLoss(fg_weight=0.0)(out, targets)[1]['mask']
+    weighted = GeoLanGLoss(fg_weight=0.0, distractor_weight=3.0)(out, targets)[1]['mask']
+    bce_neg = float(F.binary_cross_entropy_with_logits(torch.tensor(2.0), torch.tensor(0.0)))
+    # 16 of 48 pixels (the two distractor halves) get weight 4 on their negative BCE; targets don't.
+    assert float(weighted - base) == pytest.approx(3.0 * 16 / 48 * bce_neg, rel=1e-5)
+    with pytest.raises(KeyError, match='semantic'):
+        GeoLanGLoss(distractor_weight=1.0)(out, {k: v for k, v in targets.items() if k != 'semantic'})
