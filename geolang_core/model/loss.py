@@ -127,9 +127,7 @@ def other_objects(targets: dict[str, torch.Tensor], mask_t: torch.Tensor) -> tor
         raise KeyError(
             "distractor_weight > 0 needs 'semantic' in the targets: load the data with semantic labels"
         )
-    labels = targets['semantic']
-    if labels.dim() != 4 or labels.shape[1] != 2:
-        raise ValueError(f'targets["semantic"] must be (B, 2, h, w) labels; got {tuple(labels.shape)}')
+    labels = _semantic_labels(targets)
     index = targets.get('image_index')
     if index is None:
         if labels.shape[0] != mask_t.shape[0]:
@@ -155,9 +153,7 @@ def semantic_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Ten
             f'semantic_weight > 0 needs {" and ".join(missing)}: build the model with head.semantic_aux '
             'and load the data with semantic labels'
         )
-    labels = targets['semantic']
-    if labels.dim() != 4 or labels.shape[1] != 2:
-        raise ValueError(f'targets["semantic"] must be (B, 2, h, w) labels; got {tuple(labels.shape)}')
+    labels = _semantic_labels(targets)
     losses = []
     for channel, key in enumerate(SEMANTIC_OUTPUTS):
         logits = outputs[key].float()
@@ -171,6 +167,13 @@ def semantic_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Ten
         else:  # no labelled pixel (no sidecars): a zero that keeps the graph
             losses.append(logits.sum() * 0.0)
     return 0.5 * (losses[0] + losses[1])
+
+
+def _semantic_labels(targets: dict[str, torch.Tensor]) -> torch.Tensor:
+    labels = targets['semantic']
+    if labels.dim() != 4 or labels.shape[1] != 2:
+        raise ValueError(f'targets["semantic"] must be (B, 2, h, w) labels; got {tuple(labels.shape)}')
+    return labels
 
 
 def _weighted_smooth_l1(pred: torch.Tensor, target: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:

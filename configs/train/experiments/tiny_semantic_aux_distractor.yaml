@@ -8,15 +8,6 @@
 #       --data data/synth_train2k --out runs/semantic-aux-distractor
 #
 # What it measured: docs/experiments.md.
-loss: a small head on the stride-16 ADCI embedding predicts every visible object's category
-# and colour per pixel (labels from the generator's meta sidecars; geolang_core/data/semantic.py),
-# cross-entropy weighted 0.5. Why: a referring batch supervises one object per sentence, so the randomly
-# initialised image encoder learns what a mug or a green thing looks like only through the sentences
-# that name them; the sidecars label all of them in every frame.
-#
-#   geolang train --config configs/train/tiny_semantic_aux.yaml --data data/synth_train2k --out runs/semantic-aux
-#
-# What it measured, and why it was or was not kept: docs/experiments.md.
 loss: {fg_weight: 4.0, dice_weight: 1.0, quality_weight: 10.0, grasp_fg_weight: 20.0, semantic_weight: 0.5, distractor_weight: 4.0}
 version: multiple
 preset: geolang-tiny
